@@ -1,0 +1,165 @@
+//! Attitude dynamics of seed 000 (eqs. 3-5), written directly from the physics.
+//!
+//! Inputs: body rates `x = [p, q, r]` (rad/s, body FRD), effective surface deflections
+//! (rad), an additive angular acceleration (rad/s², e.g. the paper's `E f + r`).
+//! Output: `ẋ` (rad/s²). `Ω̇ = I⁻¹ (M − Ω × (I Ω)) + extra`, with the aerodynamic moment
+//! `M = q̄ S [b C_l, c C_m, b C_n]` of eqs. 4-5. The control-oriented factorisation
+//! `A(x) x + B u + Q` lives in the main crate (`mavftc::model`) and is tested against this.
+
+use crate::{Airframe, Mat3, SurfaceVec, Vec3, MAX_SURFACES};
+
+/// Precomputed plant constants for one airframe and flight condition.
+#[derive(Debug, Clone)]
+pub struct Plant {
+    inertia: Mat3,
+    inertia_inv: Mat3,
+    qbar_s: f64,
+    span_m: f64,
+    chord_m: f64,
+    airspeed_m_s: f64,
+    alpha_rad: f64,
+    beta_rad: f64,
+    aero: crate::airframe::Aero,
+    cl: [f64; MAX_SURFACES],
+    cm: [f64; MAX_SURFACES],
+    cn: [f64; MAX_SURFACES],
+}
+
+impl Plant {
+    pub fn new(af: &Airframe) -> Self {
+        let inertia = af.inertia();
+        // Invertibility is guaranteed by airframe validation.
+        let inertia_inv = inertia.try_inverse().unwrap_or_else(Mat3::zeros);
+        let mut cl = [0.0; MAX_SURFACES];
+        let mut cm = [0.0; MAX_SURFACES];
+        let mut cn = [0.0; MAX_SURFACES];
+        for (i, s) in af.surfaces.iter().enumerate() {
+            cl[i] = s.cl_per_rad;
+            cm[i] = s.cm_per_rad;
+            cn[i] = s.cn_per_rad;
+        }
+        Self {
+            inertia,
+            inertia_inv,
+            qbar_s: af.dynamic_pressure_pa() * af.geometry.wing_area_m2,
+            span_m: af.geometry.wing_span_m,
+            chord_m: af.geometry.mean_chord_m,
+            airspeed_m_s: af.flight.airspeed_m_s,
+            alpha_rad: af.flight.alpha_rad,
+            beta_rad: af.flight.beta_rad,
+            aero: af.aero,
+            cl,
+            cm,
+            cn,
+        }
+    }
+
+    /// Moment coefficients [C_l, C_m, C_n] from the surfaces alone (eq. 5, δ terms).
+    #[inline]
+    fn control_coefficients(&self, u: &SurfaceVec) -> Vec3 {
+        let mut c = Vec3::zeros();
+        for j in 0..MAX_SURFACES {
+            c[0] += self.cl[j] * u[j];
+            c[1] += self.cm[j] * u[j];
+            c[2] += self.cn[j] * u[j];
+        }
+        c
+    }
+
+    /// Aerodynamic moment (N·m, body FRD) of eqs. 4-5, given the surface coefficients.
+    #[inline]
+    fn moment_with(&self, x: &Vec3, c_u: &Vec3) -> Vec3 {
+        let a = &self.aero;
+        let k_b = self.span_m / (2.0 * self.airspeed_m_s);
+        let k_c = self.chord_m / (2.0 * self.airspeed_m_s);
+        let (p_n, q_n, r_n) = (k_b * x[0], k_c * x[1], k_b * x[2]);
+        let c_l = c_u[0] + a.cl_beta * self.beta_rad + a.cl_p * p_n + a.cl_r * r_n;
+        let c_m = c_u[1] + a.cm_0 + a.cm_q * q_n + a.cm_alpha * self.alpha_rad;
+        let c_n = c_u[2] + a.cn_r * r_n + a.cn_beta * self.beta_rad;
+        Vec3::new(
+            self.qbar_s * self.span_m * c_l,
+            self.qbar_s * self.chord_m * c_m,
+            self.qbar_s * self.span_m * c_n,
+        )
+    }
+
+    /// Aerodynamic moment (N·m, body FRD) of eqs. 4-5.
+    #[inline]
+    pub fn moment(&self, x: &Vec3, u: &SurfaceVec) -> Vec3 {
+        self.moment_with(x, &self.control_coefficients(u))
+    }
+
+    #[inline]
+    fn rates_dot_with(&self, x: &Vec3, c_u: &Vec3, extra: &Vec3) -> Vec3 {
+        let m = self.moment_with(x, c_u);
+        self.inertia_inv * (m - x.cross(&(self.inertia * x))) + extra
+    }
+
+    /// Right-hand side of eq. 3 plus `extra` (rad/s²).
+    #[inline]
+    pub fn rates_dot(&self, x: &Vec3, u: &SurfaceVec, extra: &Vec3) -> Vec3 {
+        self.rates_dot_with(x, &self.control_coefficients(u), extra)
+    }
+
+    /// One classical RK4 step of length `dt_s` with `u` and `extra` held constant.
+    #[inline]
+    pub fn rk4(&self, x: &Vec3, u: &SurfaceVec, extra: &Vec3, dt_s: f64) -> Vec3 {
+        let c_u = self.control_coefficients(u);
+        let k1 = self.rates_dot_with(x, &c_u, extra);
+        let k2 = self.rates_dot_with(&(x + k1 * (0.5 * dt_s)), &c_u, extra);
+        let k3 = self.rates_dot_with(&(x + k2 * (0.5 * dt_s)), &c_u, extra);
+        let k4 = self.rates_dot_with(&(x + k3 * dt_s), &c_u, extra);
+        x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (dt_s / 6.0)
+    }
+
+    /// Inertia matrix (kg·m²).
+    pub fn inertia(&self) -> &Mat3 {
+        &self.inertia
+    }
+
+    /// Set the exogenous flow angles (rad).
+    pub fn set_flow_angles(&mut self, alpha_rad: f64, beta_rad: f64) {
+        self.alpha_rad = alpha_rad;
+        self.beta_rad = beta_rad;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn free_rotation_about_principal_axis_has_no_gyroscopic_term() {
+        // Pure pitch rate: Ω × IΩ = 0 for the y axis (Iyy principal); only damping acts.
+        let af = Airframe::cao2019();
+        let p = Plant::new(&af);
+        let x = Vec3::new(0.0, 1.0, 0.0);
+        let d = p.rates_dot(&x, &SurfaceVec::zeros(), &Vec3::zeros());
+        let qbar_s = 64.5 * 1.8;
+        let expect = qbar_s * 0.58 * (-9.83 * 0.58 / 20.0) / 10.9;
+        assert!((d[1] - expect).abs() < 1e-12, "{} vs {}", d[1], expect);
+        assert!(d[0].abs() < 1e-15 && d[2].abs() < 1e-15);
+    }
+
+    #[test]
+    fn rk4_converges_at_fourth_order() {
+        let af = Airframe::cao2019();
+        let p = Plant::new(&af);
+        let x0 = Vec3::new(0.5, -0.3, 0.8);
+        let mut u = SurfaceVec::zeros();
+        u[0] = 0.1;
+        u[4] = -0.2;
+        let run = |n: usize| {
+            let mut x = x0;
+            for _ in 0..n {
+                x = p.rk4(&x, &u, &Vec3::zeros(), 1.0 / n as f64);
+            }
+            x
+        };
+        let fine = run(4096);
+        let e1 = (run(32) - fine).norm();
+        let e2 = (run(64) - fine).norm();
+        let order = (e1 / e2).log2();
+        assert!(order > 3.7, "order {order}");
+    }
+}

@@ -1,0 +1,242 @@
+//! The simulated vehicle: plant + actuators + faults + disturbance + gyro.
+//!
+//! One [`Simulator::step`] of `dt_s` (s): surface commands (rad) → command-side faults →
+//! actuators → position-side faults → effective deflections; the plant (eq. 3) is integrated
+//! by RK4 with the deflections, the additive fault `E f` and the disturbance `r` held at
+//! their values over the step (faults evaluated at mid-step, the disturbance at the step's
+//! start); the attitude (body → NED quaternion) is propagated with the mean of the start
+//! and end rates; then the gyro is sampled: true rates → gyro faults → white noise.
+//! Everything is deterministic for a given seed, configuration and sequence of steps.
+
+use crate::actuator::{ActuatorBank, ActuatorModel};
+use crate::disturbance::{gauss, Disturbance, DisturbanceConfig};
+use crate::fault::{FaultError, FaultSet, FaultSpec};
+use crate::kinematics;
+use crate::plant::Plant;
+use crate::{Airframe, SurfaceVec, Vec3};
+use nalgebra::UnitQuaternion;
+use rand::rngs::StdRng;
+use rand::SeedableRng;
+use serde::{Deserialize, Serialize};
+
+/// Simulation options.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimConfig {
+    pub actuators: ActuatorModel,
+    /// Disturbance; `None` = no disturbance.
+    pub disturbance: Option<DisturbanceConfig>,
+    /// White gyro noise standard deviation per axis (rad/s).
+    pub gyro_noise_std_rad_s: f64,
+    /// Seed of every random process of this vehicle.
+    pub seed: u64,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        Self { actuators: ActuatorModel::Real, disturbance: None, gyro_noise_std_rad_s: 0.0, seed: 0 }
+    }
+}
+
+/// What the simulator exposes after each step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimState {
+    /// Simulation time (s).
+    pub t_s: f64,
+    /// True body rates (rad/s, FRD).
+    pub rates_rad_s: Vec3,
+    /// Gyro measurement (rad/s, FRD), after gyro faults and noise.
+    pub gyro_rad_s: Vec3,
+    /// Attitude body → NED.
+    pub attitude: UnitQuaternion<f64>,
+    /// Actual surface positions (rad).
+    pub surfaces_rad: SurfaceVec,
+    /// Effective (aerodynamic) deflections (rad).
+    pub effective_rad: SurfaceVec,
+    /// The additive fault applied over the last step (rad/s²).
+    pub additive_fault_rad_s2: Vec3,
+    /// The disturbance applied over the last step (rad/s²).
+    pub disturbance_rad_s2: Vec3,
+}
+
+impl SimState {
+    /// Euler ZYX angles (rad).
+    pub fn euler_rad(&self) -> Vec3 {
+        kinematics::euler_from_quat(&self.attitude)
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct Simulator {
+    plant: Plant,
+    actuators: ActuatorBank,
+    faults: FaultSet,
+    disturbance: Option<Disturbance>,
+    noise_std_rad_s: f64,
+    rng: StdRng,
+    limits_rad: SurfaceVec,
+    limit_list: Vec<f64>,
+    state: SimState,
+}
+
+impl Simulator {
+    /// A simulator at rest at t = 0 with level attitude; see [`Self::reset`].
+    pub fn new(af: &Airframe, cfg: &SimConfig) -> Self {
+        let actuators = ActuatorBank::new(af, cfg.actuators);
+        Self {
+            plant: Plant::new(af),
+            limits_rad: actuators.limits_rad(),
+            limit_list: af.surfaces.iter().map(|s| if cfg.actuators == ActuatorModel::Ideal { f64::INFINITY } else { s.limit_rad }).collect(),
+            actuators,
+            faults: FaultSet::new(),
+            disturbance: cfg.disturbance.filter(|d| d.sigma_rad_s2 > 0.0).map(|d| Disturbance::new(&d, cfg.seed)),
+            noise_std_rad_s: cfg.gyro_noise_std_rad_s,
+            rng: StdRng::seed_from_u64(cfg.seed ^ 0x6779_726f_6e6f_6973),
+            state: SimState {
+                t_s: 0.0,
+                rates_rad_s: Vec3::zeros(),
+                gyro_rad_s: Vec3::zeros(),
+                attitude: UnitQuaternion::identity(),
+                surfaces_rad: SurfaceVec::zeros(),
+                effective_rad: SurfaceVec::zeros(),
+                additive_fault_rad_s2: Vec3::zeros(),
+                disturbance_rad_s2: Vec3::zeros(),
+            },
+        }
+    }
+
+    /// Set the initial rates (rad/s) and attitude (Euler ZYX, rad); the gyro reads the rates.
+    pub fn reset(&mut self, rates_rad_s: Vec3, euler_rad: Vec3) {
+        self.state.rates_rad_s = rates_rad_s;
+        self.state.gyro_rad_s = rates_rad_s;
+        self.state.attitude = kinematics::quat_from_euler(&euler_rad);
+    }
+
+    /// Schedule a fault after validating it against this airframe and the current time.
+    pub fn inject(&mut self, spec: FaultSpec) -> Result<usize, FaultError> {
+        spec.validate(&self.limit_list, self.state.t_s)?;
+        self.faults.insert(spec)
+    }
+
+    /// Remove every fault.
+    pub fn clear_faults(&mut self) {
+        self.faults.clear();
+    }
+
+    /// The faults scheduled or active.
+    pub fn faults(&self) -> &FaultSet {
+        &self.faults
+    }
+
+    /// Position limits in force (rad; +∞ when ideal).
+    pub fn limits_rad(&self) -> &SurfaceVec {
+        &self.limits_rad
+    }
+
+    pub fn plant(&self) -> &Plant {
+        &self.plant
+    }
+
+    pub fn actuators(&self) -> &ActuatorBank {
+        &self.actuators
+    }
+
+    pub fn state(&self) -> &SimState {
+        &self.state
+    }
+
+    /// Advance by `dt_s` (s) with surface commands `cmd_rad` (rad).
+    #[inline]
+    pub fn step(&mut self, cmd_rad: &SurfaceVec, dt_s: f64) -> &SimState {
+        let t0 = self.state.t_s;
+        let mut cmd = *cmd_rad;
+        if !self.faults.is_empty() {
+            self.faults.apply_to_commands(t0, &mut cmd, &self.limits_rad);
+        }
+        let mut pos = self.actuators.step(&cmd, dt_s);
+        let eff = if self.faults.is_empty() {
+            pos
+        } else {
+            let eff = self.faults.apply_to_positions(t0, &mut pos);
+            self.actuators.set_positions(&pos);
+            eff
+        };
+        let f = if self.faults.is_empty() { Vec3::zeros() } else { self.faults.additive(t0 + 0.5 * dt_s) };
+        let r = match &mut self.disturbance {
+            Some(d) => {
+                let r = d.value();
+                d.advance(dt_s);
+                r
+            }
+            None => Vec3::zeros(),
+        };
+        let x0 = self.state.rates_rad_s;
+        let x1 = self.plant.rk4(&x0, &eff, &(f + r), dt_s);
+        self.state.attitude = kinematics::propagate(&self.state.attitude, &((x0 + x1) * 0.5), dt_s);
+        self.state.t_s = t0 + dt_s;
+        self.state.rates_rad_s = x1;
+        let mut gyro = x1;
+        if !self.faults.is_empty() {
+            self.faults.apply_to_gyro(self.state.t_s, &mut gyro, &mut self.rng);
+        }
+        if self.noise_std_rad_s > 0.0 {
+            for i in 0..3 {
+                gyro[i] += self.noise_std_rad_s * gauss(&mut self.rng);
+            }
+        }
+        self.state.gyro_rad_s = gyro;
+        self.state.surfaces_rad = pos;
+        self.state.effective_rad = eff;
+        self.state.additive_fault_rad_s2 = f;
+        self.state.disturbance_rad_s2 = r;
+        &self.state
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fault::{Fault, SurfaceFault};
+    use crate::profile::Profile;
+
+    #[test]
+    fn deterministic_for_a_seed() {
+        let af = Airframe::cao2019();
+        let cfg = SimConfig { disturbance: Some(DisturbanceConfig::default()), gyro_noise_std_rad_s: 0.01, seed: 5, ..Default::default() };
+        let run = |cfg: &SimConfig| {
+            let mut s = Simulator::new(&af, cfg);
+            let mut cmd = SurfaceVec::zeros();
+            cmd[0] = 0.05;
+            for _ in 0..2000 {
+                s.step(&cmd, 1e-3);
+            }
+            *s.state()
+        };
+        assert_eq!(run(&cfg), run(&cfg));
+        assert_ne!(run(&cfg).gyro_rad_s, run(&SimConfig { seed: 6, ..cfg }).gyro_rad_s);
+    }
+
+    #[test]
+    fn stuck_surface_ignores_commands() {
+        let af = Airframe::cao2019();
+        let mut s = Simulator::new(&af, &SimConfig::default());
+        s.inject(FaultSpec { fault: Fault::Surface { index: 4, fault: SurfaceFault::Stuck { angle_rad: Some(0.1) } }, onset_s: 0.0, profile: Profile::Step }).unwrap();
+        let mut cmd = SurfaceVec::zeros();
+        cmd[4] = -0.3;
+        for _ in 0..100 {
+            s.step(&cmd, 1e-3);
+        }
+        assert_eq!(s.state().surfaces_rad[4], 0.1);
+        assert!(s.state().rates_rad_s[2] > 0.0, "positive rudder gives positive yaw acceleration");
+    }
+
+    #[test]
+    fn bad_fault_is_refused_and_sim_keeps_running() {
+        let af = Airframe::cao2019();
+        let mut s = Simulator::new(&af, &SimConfig::default());
+        let bad = FaultSpec { fault: Fault::Surface { index: 9, fault: SurfaceFault::Float }, onset_s: 0.0, profile: Profile::Step };
+        assert!(s.inject(bad).is_err());
+        s.step(&SurfaceVec::zeros(), 1e-3);
+        assert!(s.faults().is_empty());
+    }
+}

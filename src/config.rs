@@ -1,0 +1,338 @@
+//! Parameters: every tunable with its name, unit, range, default and a doc line.
+//!
+//! A parameter file is TOML with one table per section (`[observer]`, `[ftc]`, ...). It must
+//! name every key (write one with `mavftc config --print-default`); unknown keys, missing
+//! keys, values out of range and NaN are refused with an error naming the key and the file.
+//! Any key can be overridden on the command line with `--set section.key=value` (TOML value
+//! syntax). Validation happens once, at start-up, before anything runs.
+
+use mavftc_sitl::Mat3;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Description of one parameter.
+#[derive(Debug, Clone, Copy)]
+pub struct ParamSpec {
+    /// `section.key`.
+    pub name: &'static str,
+    pub unit: &'static str,
+    /// Inclusive range (applies to every element of an array).
+    pub min: f64,
+    pub max: f64,
+    pub doc: &'static str,
+}
+
+macro_rules! p {
+    ($name:expr, $unit:expr, $min:expr, $max:expr, $doc:expr) => {
+        ParamSpec { name: $name, unit: $unit, min: $min as f64, max: $max as f64, doc: $doc }
+    };
+}
+
+/// Every parameter (the default value is taken from [`Config::default`]).
+pub const PARAMS: &[ParamSpec] = &[
+    p!("observer.grid_per_axis", "-", 1, 7, "RBF centres per residual axis; N = grid³ nodes (paper: not given)"),
+    p!("observer.centre_span_rad_s", "rad/s", 0.0, 100.0, "RBF centres span [-span, span] on each residual axis"),
+    p!("observer.width_rad_s", "rad/s", 1e-6, 1e3, "RBF width ζ (same for every node); must be > 0"),
+    p!("observer.gamma", "-", 1e-9, 1e6, "RBF weight adaptation gain γ (paper: 0.01)"),
+    p!("observer.weight_bound", "-", 1e-6, 1e9, "projection bound M_w on ‖Ŵ‖_F (M_w ≥ ‖Ŵ(0)‖ = 0)"),
+    p!("observer.p_matrix", "-", -1e6, 1e6, "Lyapunov matrix P (symmetric positive definite; paper values)"),
+    p!("observer.q_lyapunov", "-", -1e6, 1e6, "Lyapunov matrix Qₗ (symmetric positive definite; paper values)"),
+    p!("ftc.lambda1", "1/s", 0.0, 1e4, "proportional gain λ1 of the tracking error (eq. 23; paper 5)"),
+    p!("ftc.lambda2", "1/s²", 0.0, 1e6, "integral gain λ2 of the tracking error (eq. 23; paper 5)"),
+    p!("ftc.k", "-", 1e-3, 1e3, "robustness level k of u_rc = (k²+1)/(2k²) s̄ (eq. 25; paper 0.5)"),
+    p!("ftc.anti_windup", "bool", 0, 1, "freeze the error integrators of an axis while its demand is not attainable"),
+    p!("ftc.allocator", "-", 0, 1, "\"pinv\" (B⁺ then clip), \"redistributed\" (clip and re-allocate the rest), \"prioritised\" (redistributed; roll/pitch before yaw when unattainable)"),
+];
+
+/// RBF adaptive observer parameters (seed 000 eqs. 9-19).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RbfParams {
+    pub grid_per_axis: usize,
+    pub centre_span_rad_s: f64,
+    pub width_rad_s: f64,
+    pub gamma: f64,
+    pub weight_bound: f64,
+    pub p_matrix: [[f64; 3]; 3],
+    pub q_lyapunov: [[f64; 3]; 3],
+}
+
+impl RbfParams {
+    /// The paper's P.
+    pub const PAPER_P: [[f64; 3]; 3] = [[49.0, 7.0, 0.0], [7.0, 50.0, 7.0], [0.0, 7.0, 50.0]];
+    /// The paper's Qₗ.
+    pub const PAPER_QL: [[f64; 3]; 3] = [[300.0, 20.0, 10.0], [20.0, 60.0, 0.0], [10.0, 0.0, 300.0]];
+    /// The paper's γ.
+    pub const PAPER_GAMMA: f64 = 0.01;
+
+    /// The paper's values where it gives them (P, Qₗ, γ), our defaults elsewhere.
+    pub fn paper() -> Self {
+        Self { gamma: Self::PAPER_GAMMA, ..Self::default() }
+    }
+
+    pub fn p_matrix(&self) -> Mat3 {
+        Mat3::from_fn(|i, j| self.p_matrix[i][j])
+    }
+
+    pub fn q_lyapunov(&self) -> Mat3 {
+        Mat3::from_fn(|i, j| self.q_lyapunov[i][j])
+    }
+
+    /// Node count N.
+    pub fn nodes(&self) -> usize {
+        self.grid_per_axis.pow(3)
+    }
+}
+
+impl Default for RbfParams {
+    /// Defaults: the paper's P and Qₗ; N = 27 nodes on a 3×3×3 grid over ±0.5 rad/s with
+    /// width 1 rad/s (residuals stay well inside ±0.5 rad/s, so every node is active and the
+    /// network behaves as a smooth adaptive approximator around e_m = 0);
+    /// M_w = 100 (‖Ŵ‖ needed for |f| ≈ 3 rad/s² with these nodes is ≈ 1; the bound only
+    /// catches divergence).
+    ///
+    /// γ differs from the paper (0.01 → 30). With γ = 0.01 the weight loop is far slower than
+    /// the 2 rad/s fault of §5 and f̂ lags f (fault RMSE ≈ 0.5-0.65 rad/s², see the README's
+    /// reproduction table, which reports both settings). Raising γ, the loop's natural
+    /// frequency (≈ √(γ Σηᵢ² λ(P))) sweeps through the disturbance band (0.5-5 Hz): for γ in
+    /// about 6..20 it resonates with the disturbance and f̂ gets worse; from γ ≈ 30 it sits
+    /// above the band, f̂ follows f + r (the observer cannot tell r from f) and the fault RMSE
+    /// settles at the disturbance's own RMS (≈ 0.09 rad/s²). γ = 3-5 also meets the target
+    /// but sits next to the resonance; γ = 30 is robust across seeds and dt up to 4 ms.
+    /// Measured with `mavftc reproduce cao2019 --json --set observer.gamma=G`.
+    fn default() -> Self {
+        Self {
+            grid_per_axis: 3,
+            centre_span_rad_s: 0.5,
+            width_rad_s: 1.0,
+            gamma: 30.0,
+            weight_bound: 100.0,
+            p_matrix: Self::PAPER_P,
+            q_lyapunov: Self::PAPER_QL,
+        }
+    }
+}
+
+/// Allocation algorithm.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AllocatorKind {
+    /// Moore-Penrose pseudo-inverse B⁺, then clipping to the limits.
+    Pinv,
+    /// Redistributed pseudo-inverse: saturated surfaces are fixed at their limit and the
+    /// remaining demand is re-allocated over the others.
+    Redistributed,
+    /// Redistributed, and when the demand is unattainable roll/pitch first, yaw scaled down.
+    Prioritised,
+}
+
+/// Robust FTC parameters (seed 000 eqs. 23-25).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FtcParams {
+    pub lambda1: f64,
+    pub lambda2: f64,
+    pub k: f64,
+    pub anti_windup: bool,
+    pub allocator: AllocatorKind,
+}
+
+impl Default for FtcParams {
+    fn default() -> Self {
+        Self { lambda1: 5.0, lambda2: 5.0, k: 0.5, anti_windup: true, allocator: AllocatorKind::Redistributed }
+    }
+}
+
+/// The whole parameter set.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    pub observer: RbfParams,
+    pub ftc: FtcParams,
+}
+
+/// Why a parameter set was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("cannot read parameter file {path}: {source}")]
+    Io { path: PathBuf, source: std::io::Error },
+    #[error("parameter file {origin}: {message}")]
+    Parse { origin: String, message: String },
+    #[error("parameter `{key}` (from {origin}): {reason}")]
+    Invalid { key: String, origin: String, reason: String },
+    #[error("--set {arg}: {reason}")]
+    Override { arg: String, reason: String },
+}
+
+fn lookup<'a>(v: &'a toml::Value, dotted: &str) -> Option<&'a toml::Value> {
+    dotted.split('.').try_fold(v, |v, k| v.get(k))
+}
+
+fn numbers(v: &toml::Value, out: &mut Vec<f64>) {
+    match v {
+        toml::Value::Float(f) => out.push(*f),
+        toml::Value::Integer(i) => out.push(*i as f64),
+        toml::Value::Boolean(b) => out.push(if *b { 1.0 } else { 0.0 }),
+        toml::Value::Array(a) => a.iter().for_each(|x| numbers(x, out)),
+        _ => {}
+    }
+}
+
+fn is_spd(m: &Mat3) -> bool {
+    (m - m.transpose()).norm() <= 1e-12 * m.norm() && m.cholesky().is_some()
+}
+
+impl Config {
+    /// Load from an optional file, then apply `key=value` overrides, then validate.
+    pub fn load(file: Option<&Path>, overrides: &[String]) -> Result<Self, ConfigError> {
+        let (mut value, origin) = match file {
+            Some(path) => {
+                let text = std::fs::read_to_string(path)
+                    .map_err(|source| ConfigError::Io { path: path.to_path_buf(), source })?;
+                let v: toml::Value = toml::from_str(&text).map_err(|e| ConfigError::Parse {
+                    origin: path.display().to_string(),
+                    message: e.to_string().trim_end().to_string(),
+                })?;
+                (v, path.display().to_string())
+            }
+            None => (Self::default_value(), "defaults".to_string()),
+        };
+        for arg in overrides {
+            apply_override(&mut value, arg)?;
+        }
+        Self::from_value(value, &origin)
+    }
+
+    fn default_value() -> toml::Value {
+        // Serialising plain data structs to TOML cannot fail.
+        toml::Value::try_from(Self::default()).expect("default config serialises")
+    }
+
+    fn from_value(value: toml::Value, origin: &str) -> Result<Self, ConfigError> {
+        let cfg: Config = value.clone().try_into().map_err(|e: toml::de::Error| ConfigError::Parse {
+            origin: origin.to_string(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        let bad = |key: &str, reason: String| ConfigError::Invalid { key: key.into(), origin: origin.into(), reason };
+        for spec in PARAMS {
+            let Some(v) = lookup(&value, spec.name) else { continue };
+            let mut xs = Vec::new();
+            numbers(v, &mut xs);
+            for x in xs {
+                if !x.is_finite() {
+                    return Err(bad(spec.name, format!("must be finite, got {x}")));
+                }
+                if x < spec.min || x > spec.max {
+                    return Err(bad(spec.name, format!("{x} {} is outside [{}, {}]", spec.unit, spec.min, spec.max)));
+                }
+            }
+        }
+        if !is_spd(&cfg.observer.p_matrix()) {
+            return Err(bad("observer.p_matrix", "must be symmetric positive definite".into()));
+        }
+        if !is_spd(&cfg.observer.q_lyapunov()) {
+            return Err(bad("observer.q_lyapunov", "must be symmetric positive definite".into()));
+        }
+        if cfg.observer.grid_per_axis == 0 {
+            return Err(bad("observer.grid_per_axis", "must be >= 1".into()));
+        }
+        Ok(cfg)
+    }
+
+    /// The documented default parameter file.
+    pub fn default_toml() -> String {
+        let v = Self::default_value();
+        let mut out = String::from(
+            "# mavftc parameters. Every key is required; override any on the command line with\n\
+             # --set section.key=value. Units and ranges are given above each key.\n",
+        );
+        let mut section = "";
+        for spec in PARAMS {
+            let (sec, key) = spec.name.split_once('.').unwrap_or(("", spec.name));
+            if sec != section {
+                out.push_str(&format!("\n[{sec}]\n"));
+                section = sec;
+            }
+            let val = lookup(&v, spec.name).map(|x| x.to_string()).unwrap_or_default();
+            out.push_str(&format!("# {} [{}; range {} .. {}]\n{key} = {val}\n", spec.doc, spec.unit, spec.min, spec.max));
+        }
+        out
+    }
+}
+
+fn apply_override(value: &mut toml::Value, arg: &str) -> Result<(), ConfigError> {
+    let err = |reason: String| ConfigError::Override { arg: arg.to_string(), reason };
+    let (key, raw) = arg.split_once('=').ok_or_else(|| err("expected section.key=value".into()))?;
+    let key = key.trim();
+    if !PARAMS.iter().any(|p| p.name == key) {
+        return Err(err(format!("unknown parameter `{key}` (see `mavftc config --print-default`)")));
+    }
+    let parsed: toml::Value = toml::from_str::<toml::Table>(&format!("v = {}", raw.trim()))
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .or_else(|| Some(toml::Value::String(raw.trim().to_string())))
+        .ok_or_else(|| err("cannot parse value".into()))?;
+    let (sec, k) = key.split_once('.').ok_or_else(|| err("expected section.key".into()))?;
+    let table = value
+        .as_table_mut()
+        .and_then(|t| t.get_mut(sec))
+        .and_then(|s| s.as_table_mut())
+        .ok_or_else(|| err(format!("section [{sec}] missing from the parameter file")))?;
+    table.insert(k.to_string(), parsed);
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_default_leaf_has_a_spec_and_back() {
+        let v = Config::default_value();
+        let mut leaves = Vec::new();
+        for (sec, t) in v.as_table().unwrap() {
+            for k in t.as_table().unwrap().keys() {
+                leaves.push(format!("{sec}.{k}"));
+            }
+        }
+        for l in &leaves {
+            assert!(PARAMS.iter().any(|p| &p.name == l), "no ParamSpec for {l}");
+        }
+        for p in PARAMS {
+            assert!(leaves.iter().any(|l| l == p.name), "ParamSpec {} has no field", p.name);
+        }
+    }
+
+    #[test]
+    fn default_file_round_trips() {
+        let dir = std::env::temp_dir().join(format!("mavftc-cfg-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("p.toml");
+        std::fs::write(&f, Config::default_toml()).unwrap();
+        assert_eq!(Config::load(Some(&f), &[]).unwrap(), Config::default());
+        // Missing key → refused, naming key and file.
+        std::fs::write(&f, Config::default_toml().replace("gamma = 30.0", "")).unwrap();
+        let e = Config::load(Some(&f), &[]).unwrap_err().to_string();
+        assert!(e.contains("gamma") && e.contains("p.toml"), "{e}");
+        // Width <= 0 → refused.
+        std::fs::write(&f, Config::default_toml().replace("width_rad_s = 1.0", "width_rad_s = 0.0")).unwrap();
+        let e = Config::load(Some(&f), &[]).unwrap_err().to_string();
+        assert!(e.contains("observer.width_rad_s") && e.contains("p.toml"), "{e}");
+        // NaN → refused.
+        std::fs::write(&f, Config::default_toml().replace("gamma = 30.0", "gamma = nan")).unwrap();
+        let e = Config::load(Some(&f), &[]).unwrap_err().to_string();
+        assert!(e.contains("observer.gamma") && e.contains("finite"), "{e}");
+    }
+
+    #[test]
+    fn overrides_apply_and_are_checked() {
+        let c = Config::load(None, &["observer.gamma=0.01".into(), "ftc.allocator=pinv".into()]).unwrap();
+        assert_eq!(c.observer.gamma, 0.01);
+        assert_eq!(c.ftc.allocator, AllocatorKind::Pinv);
+        assert!(Config::load(None, &["observer.nope=1".into()]).is_err());
+        let e = Config::load(None, &["observer.width_rad_s=-1".into()]).unwrap_err().to_string();
+        assert!(e.contains("width_rad_s"), "{e}");
+        let e = Config::load(None, &["observer.p_matrix=[[1,2,0],[0,1,0],[0,0,1]]".into()]).unwrap_err().to_string();
+        assert!(e.contains("positive definite"), "{e}");
+    }
+}
