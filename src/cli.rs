@@ -11,7 +11,11 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 #[derive(Parser, Debug)]
-#[command(name = "mavftc", version, about = "Fault-tolerance companion for MAVLink autopilots (RBF adaptive observer + robust FTC)")]
+#[command(
+    name = "mavftc",
+    version,
+    about = "Fault-tolerance companion for MAVLink autopilots (RBF adaptive observer + robust FTC)"
+)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
@@ -44,6 +48,12 @@ impl Common {
 
 #[derive(Subcommand, Debug)]
 pub enum Command {
+    /// Run the companion against an autopilot (PX4, ArduPilot or `mavftc sitl`).
+    Run(RunArgs),
+    /// Run the built-in SITL autopilot (seed-000 airframe) on a MAVLink port.
+    Sitl(SitlArgs),
+    /// SITL + companion over loopback UDP with the default scenario, and a report.
+    Demo(DemoArgs),
     /// Reproduce a paper's experiment.
     Reproduce(ReproduceArgs),
     /// Parameter file tools.
@@ -55,6 +65,74 @@ pub enum Command {
         #[command(flatten)]
         common: Common,
     },
+}
+
+#[derive(clap::Args, Debug)]
+pub struct RunArgs {
+    /// Autopilot address: udpin:HOST:PORT, udpout:HOST:PORT, tcpin:HOST:PORT, tcpout:HOST:PORT, serial:PATH:BAUD.
+    #[arg(long)]
+    pub connect: String,
+    /// monitor (default) never commands the vehicle; rates sends body-rate setpoints; attitude sends attitude.
+    #[arg(long, value_enum, default_value = "monitor")]
+    pub mode: mavftc::link::companion::OutputMode,
+    /// Stop after this many seconds (default: until Ctrl-C).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Write the run summary as JSON to this file at exit.
+    #[arg(long)]
+    pub summary_json: Option<PathBuf>,
+    #[command(flatten)]
+    pub common: Common,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct SitlArgs {
+    /// Address to serve on, e.g. udpin:127.0.0.1:14560 or tcpin:127.0.0.1:5760.
+    #[arg(long)]
+    pub listen: String,
+    /// Scenario TOML (timed faults, noise, reference scale); default: nominal flight.
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
+    /// Run at N × real time.
+    #[arg(long, default_value_t = 1.0, conflicts_with = "lockstep")]
+    pub speedup: f64,
+    /// As fast as possible; in OFFBOARD wait for each setpoint (deterministic).
+    #[arg(long)]
+    pub lockstep: bool,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Stop after this much simulated time (s).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Write the SITL summary as JSON here at exit.
+    #[arg(long)]
+    pub summary_json: Option<PathBuf>,
+    /// Airframe TOML file (default: the shipped seed-000 airframe).
+    #[arg(long, value_name = "FILE")]
+    pub airframe: Option<PathBuf>,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct DemoArgs {
+    /// Simulated seconds per flight.
+    #[arg(long, default_value_t = 24.0)]
+    pub duration: f64,
+    /// Pace (× real time) of each of the two flights.
+    #[arg(long, default_value_t = 2.0)]
+    pub speedup: f64,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Scenario TOML (default: sitl/scenarios/demo.toml, built in).
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
+    /// Output folder.
+    #[arg(long, default_value = "out/demo")]
+    pub out: PathBuf,
+    /// Print the report as JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    pub common: Common,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -97,8 +175,14 @@ pub struct ReproduceArgs {
 
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
+        Command::Run(a) => run_companion(a),
+        Command::Sitl(a) => run_sitl(a),
+        Command::Demo(a) => demo(a),
         Command::Reproduce(a) => reproduce(a),
-        Command::Config { print_default, common } => {
+        Command::Config {
+            print_default,
+            common,
+        } => {
             if print_default {
                 print!("{}", Config::default_toml());
             } else {
@@ -112,7 +196,10 @@ pub fn run(cli: Cli) -> Result<()> {
 
 fn reproduce(a: ReproduceArgs) -> Result<()> {
     if !(a.duration.is_finite() && a.duration > METRIC_MIN_DURATION_S && a.duration <= 3600.0) {
-        bail!("--duration must be in ({METRIC_MIN_DURATION_S}, 3600] s, got {}", a.duration);
+        bail!(
+            "--duration must be in ({METRIC_MIN_DURATION_S}, 3600] s, got {}",
+            a.duration
+        );
     }
     if !(a.dt.is_finite() && a.dt >= 1e-5 && a.dt <= 0.02) {
         bail!("--dt must be in [1e-5, 0.02] s, got {}", a.dt);
@@ -147,24 +234,186 @@ const METRIC_MIN_DURATION_S: f64 = cao2019::METRIC_START_S;
 fn write_outputs(dir: &Path, af: &Airframe, o: &cao2019::Outcome) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let csv = dir.join("signals.csv");
-    std::fs::write(&csv, cao2019::csv(af, &o.ftc, &o.contrast)).with_context(|| format!("writing {}", csv.display()))?;
-    cao2019::plots(af, dir, &o.ftc, &o.contrast).map_err(|e| anyhow::anyhow!("plotting into {}: {e}", dir.display()))?;
+    std::fs::write(&csv, cao2019::csv(af, &o.ftc, &o.contrast))
+        .with_context(|| format!("writing {}", csv.display()))?;
+    cao2019::plots(af, dir, &o.ftc, &o.contrast)
+        .map_err(|e| anyhow::anyhow!("plotting into {}: {e}", dir.display()))?;
     let sum = dir.join("summary.json");
-    std::fs::write(&sum, serde_json::to_string_pretty(&o.summary)?).with_context(|| format!("writing {}", sum.display()))?;
+    std::fs::write(&sum, serde_json::to_string_pretty(&o.summary)?)
+        .with_context(|| format!("writing {}", sum.display()))?;
     Ok(())
 }
 
 fn print_summary(s: &cao2019::Summary, dir: &Path) {
     let f = |v: &[f64; 3]| format!("[{:.4}, {:.4}, {:.4}]", v[0], v[1], v[2]);
-    println!("cao2019 reproduction, limits {}, seed {}, {} s at dt {} s", s.limits, s.seed, s.duration_s, s.dt_s);
-    for (name, g, fig) in [("configured", s.gamma, &s.figures), ("paper", s.paper_params.gamma, &s.paper_params.figures)] {
+    println!(
+        "cao2019 reproduction, limits {}, seed {}, {} s at dt {} s",
+        s.limits, s.seed, s.duration_s, s.dt_s
+    );
+    for (name, g, fig) in [
+        ("configured", s.gamma, &s.figures),
+        ("paper", s.paper_params.gamma, &s.paper_params.figures),
+    ] {
         println!("  observer {name} (gamma = {g}):");
-        println!("    fault RMSE (rad/s², p q r, t ≥ 2 s)      {}", f(&fig.fault_rmse));
-        println!("    rate tracking RMSE FTC (rad/s)          {}", f(&fig.track_rmse_ftc));
-        println!("    rate tracking RMSE contrast (rad/s)     {}", f(&fig.track_rmse_contrast));
-        println!("    contrast / FTC                          {}", f(&fig.track_rmse_ratio));
-        println!("    attitude RMSE FTC / contrast (rad)      {} / {}", f(&fig.attitude_rmse_ftc), f(&fig.attitude_rmse_contrast));
-        println!("    saturated fraction FTC / contrast       {:.4} / {:.4}", fig.saturated_fraction, fig.saturated_fraction_contrast);
+        println!(
+            "    fault RMSE (rad/s², p q r, t ≥ 2 s)      {}",
+            f(&fig.fault_rmse)
+        );
+        println!(
+            "    rate tracking RMSE FTC (rad/s)          {}",
+            f(&fig.track_rmse_ftc)
+        );
+        println!(
+            "    rate tracking RMSE contrast (rad/s)     {}",
+            f(&fig.track_rmse_contrast)
+        );
+        println!(
+            "    contrast / FTC                          {}",
+            f(&fig.track_rmse_ratio)
+        );
+        println!(
+            "    attitude RMSE FTC / contrast (rad)      {} / {}",
+            f(&fig.attitude_rmse_ftc),
+            f(&fig.attitude_rmse_contrast)
+        );
+        println!(
+            "    saturated fraction FTC / contrast       {:.4} / {:.4}",
+            fig.saturated_fraction, fig.saturated_fraction_contrast
+        );
     }
-    println!("  wrote {}/signals.csv, fig2..fig4 SVG, summary.json ({:.2} s wall)", dir.display(), s.wall_time_s);
+    println!(
+        "  wrote {}/signals.csv, fig2..fig4 SVG, summary.json ({:.2} s wall)",
+        dir.display(),
+        s.wall_time_s
+    );
+}
+
+fn runtime() -> Result<tokio::runtime::Runtime> {
+    tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .context("starting the async runtime")
+}
+
+async fn ctrl_c_or(duration: Option<f64>) {
+    match duration {
+        Some(d) => {
+            tokio::select! {
+                _ = tokio::time::sleep(std::time::Duration::from_secs_f64(d)) => {}
+                _ = tokio::signal::ctrl_c() => {}
+            }
+        }
+        None => {
+            let _ = tokio::signal::ctrl_c().await;
+        }
+    }
+}
+
+fn check_duration(d: Option<f64>) -> Result<()> {
+    if let Some(d) = d {
+        if !(d.is_finite() && d > 0.0) {
+            bail!("--duration must be a positive number of seconds, got {d}");
+        }
+    }
+    Ok(())
+}
+
+fn run_companion(a: RunArgs) -> Result<()> {
+    let addr: mavftc::link::transport::Address = a.connect.parse()?;
+    check_duration(a.duration)?;
+    let (af, cfg) = a.common.load()?;
+    let rt = runtime()?;
+    let summary = rt.block_on(mavftc::link::run::run_companion(
+        &addr,
+        af,
+        &cfg,
+        a.mode,
+        None,
+        ctrl_c_or(a.duration),
+    ))?;
+    summary.print();
+    if let Some(p) = a.summary_json {
+        std::fs::write(&p, serde_json::to_string_pretty(&summary)?)
+            .with_context(|| format!("writing {}", p.display()))?;
+    }
+    Ok(())
+}
+
+fn run_sitl(a: SitlArgs) -> Result<()> {
+    use mavftc::link::run::Pace;
+    use mavftc::link::sitl_face::{Scenario, SitlOptions};
+    let addr: mavftc::link::transport::Address = a.listen.parse()?;
+    check_duration(a.duration)?;
+    if !(a.speedup.is_finite() && a.speedup > 0.0 && a.speedup <= 10_000.0) {
+        bail!("--speedup must be in (0, 10000], got {}", a.speedup);
+    }
+    let af = match &a.airframe {
+        Some(p) => Airframe::load(p)?,
+        None => Airframe::cao2019(),
+    };
+    let scenario = match &a.scenario {
+        Some(p) => Scenario::load(p, &af)?,
+        None => Scenario::default(),
+    };
+    let pace = if a.lockstep {
+        Pace::Lockstep
+    } else {
+        Pace::RealTime { speedup: a.speedup }
+    };
+    let opts = SitlOptions {
+        seed: a.seed,
+        scenario,
+        ..Default::default()
+    };
+    let rt = runtime()?;
+    let (summary, _) = rt.block_on(mavftc::link::run::run_sitl(
+        &addr,
+        af,
+        opts,
+        pace,
+        a.duration,
+        None,
+        async {
+            let _ = tokio::signal::ctrl_c().await;
+        },
+    ))?;
+    eprintln!("mavftc sitl: {:.2} s simulated in {:.2} s wall ({:.1}× real time); {} messages in, {} out; {} setpoints; rate RMSE {:?} rad/s",
+        summary.sim_time_s, summary.wall_time_s, summary.sim_time_s / summary.wall_time_s.max(1e-9), summary.messages_in, summary.messages_out, summary.setpoints_received, summary.track_rmse_rad_s);
+    if let Some(p) = a.summary_json {
+        std::fs::write(&p, serde_json::to_string_pretty(&summary)?)
+            .with_context(|| format!("writing {}", p.display()))?;
+    }
+    Ok(())
+}
+
+fn demo(a: DemoArgs) -> Result<()> {
+    use mavftc::link::sitl_face::Scenario;
+    if !(a.duration.is_finite() && a.duration > 2.0 && a.duration <= 3600.0) {
+        bail!("--duration must be in (2, 3600] s, got {}", a.duration);
+    }
+    if !(a.speedup.is_finite() && a.speedup > 0.0 && a.speedup <= 100.0) {
+        bail!("--speedup must be in (0, 100], got {}", a.speedup);
+    }
+    let (af, cfg) = a.common.load()?;
+    let scenario = match &a.scenario {
+        Some(p) => Scenario::load(p, &af)?,
+        None => Scenario::from_toml(mavftc::demo::DEMO_SCENARIO, &af)
+            .map_err(|e| anyhow::anyhow!("built-in demo scenario: {e}"))?,
+    };
+    let o = mavftc::demo::DemoOptions {
+        duration_s: a.duration,
+        speedup: a.speedup,
+        seed: a.seed,
+        port: 0,
+        out: a.out.clone(),
+        quiet: a.json,
+    };
+    let rt = runtime()?;
+    let report = rt.block_on(mavftc::demo::run(&af, &cfg, &scenario, &o))?;
+    if a.json {
+        println!("{}", serde_json::to_string(&report)?);
+    } else {
+        mavftc::demo::print(&report, &a.out);
+    }
+    Ok(())
 }

@@ -16,9 +16,13 @@
 //! MAVLink edge.
 
 pub mod allocate;
+pub mod arena;
 pub mod config;
 pub mod control;
+pub mod demo;
+pub mod diagnose;
 pub mod estimate;
+pub mod link;
 pub mod model;
 pub mod plot;
 pub mod reproduce;

@@ -44,7 +44,12 @@ pub fn write_svg(path: &Path, x_label: &str, panels: &[Panel]) -> Result<(), Str
     root.fill(&WHITE).map_err(|e| e.to_string())?;
     let areas = root.split_evenly((panels.len(), 1));
     for (area, panel) in areas.iter().zip(panels) {
-        let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+        let (mut x0, mut x1, mut y0, mut y1) = (
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        );
         for s in &panel.series {
             for &(x, y) in &s.points {
                 if x.is_finite() && y.is_finite() {
@@ -69,7 +74,12 @@ pub fn write_svg(path: &Path, x_label: &str, panels: &[Panel]) -> Result<(), Str
             .y_label_area_size(60)
             .build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad))
             .map_err(|e| e.to_string())?;
-        chart.configure_mesh().x_desc(x_label).y_desc(panel.y_label).draw().map_err(|e| e.to_string())?;
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc(panel.y_label)
+            .draw()
+            .map_err(|e| e.to_string())?;
         for (i, s) in panel.series.iter().enumerate() {
             let c = COLOURS[i % COLOURS.len()];
             chart

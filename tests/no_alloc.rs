@@ -39,16 +39,31 @@ fn step_does_not_allocate() {
     let mut obs = RbfObserver::new(model, &cfg.observer);
     let mut ctrl = FtcController::new(model, cfg.ftc, FtcVariant::Robust);
     let mut alloc = Redistributed;
-    let sim_cfg = SimConfig { disturbance: Some(DisturbanceConfig::default()), gyro_noise_std_rad_s: 0.001, seed: 3, ..Default::default() };
+    let sim_cfg = SimConfig {
+        disturbance: Some(DisturbanceConfig::default()),
+        gyro_noise_std_rad_s: 0.001,
+        seed: 3,
+        ..Default::default()
+    };
     let mut sim = Simulator::new(&af, &sim_cfg);
     let lim = *sim.limits_rad();
-    let bounds = SurfaceBounds { lo_rad: -lim, hi_rad: lim };
+    let bounds = SurfaceBounds {
+        lo_rad: -lim,
+        hi_rad: lim,
+    };
     let mut u = SurfaceVec::zeros();
     let mut un = Vec3::zeros();
     let dt = 1e-3;
     let mut step = |k: usize| {
         let y = sim.state().gyro_rad_s;
-        let est = obs.step(&Sample { t_s: k as f64 * dt, gyro_rad_s: y, surfaces_rad: u }, dt);
+        let est = obs.step(
+            &Sample {
+                t_s: k as f64 * dt,
+                gyro_rad_s: y,
+                surfaces_rad: u,
+            },
+            dt,
+        );
         let t = ctrl.step(&reference(k as f64 * dt), &y, &est, dt, &un);
         let a = alloc.allocate(&t.virtual_rad_s2, model.b(), &bounds);
         u = a.u_rad;
@@ -62,5 +77,9 @@ fn step_does_not_allocate() {
     for k in 10..5000 {
         step(k);
     }
-    assert_eq!(ALLOCS.load(Ordering::Relaxed) - before, 0, "the step allocated");
+    assert_eq!(
+        ALLOCS.load(Ordering::Relaxed) - before,
+        0,
+        "the step allocated"
+    );
 }

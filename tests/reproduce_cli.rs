@@ -13,22 +13,49 @@ fn tmp(name: &str) -> std::path::PathBuf {
 }
 
 fn run_json(args: &[&str], out: &std::path::Path) -> serde_json::Value {
-    let o = bin().args(["reproduce", "cao2019", "--json", "--out"]).arg(out).args(args).output().unwrap();
-    assert!(o.status.success(), "stderr: {}", String::from_utf8_lossy(&o.stderr));
+    let o = bin()
+        .args(["reproduce", "cao2019", "--json", "--out"])
+        .arg(out)
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let text = String::from_utf8(o.stdout).unwrap();
-    assert_eq!(text.trim().lines().count(), 1, "exactly one JSON line: {text}");
+    assert_eq!(
+        text.trim().lines().count(),
+        1,
+        "exactly one JSON line: {text}"
+    );
     serde_json::from_str(text.trim()).unwrap()
 }
 
 fn arr(v: &serde_json::Value, k: &str) -> Vec<f64> {
-    v[k].as_array().unwrap_or_else(|| panic!("{k} missing")).iter().map(|x| x.as_f64().unwrap()).collect()
+    v[k].as_array()
+        .unwrap_or_else(|| panic!("{k} missing"))
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
 }
 
 #[test]
 fn ideal_reproduction_meets_targets_and_has_every_key() {
     let out = tmp("ideal");
     let j = run_json(&[], &out);
-    for k in ["fault_rmse", "track_rmse_ftc", "track_rmse_contrast", "attitude_rmse_ftc", "attitude_rmse_contrast", "max_surface_deflection_rad", "saturated_fraction", "wall_time_s", "steps"] {
+    for k in [
+        "fault_rmse",
+        "track_rmse_ftc",
+        "track_rmse_contrast",
+        "attitude_rmse_ftc",
+        "attitude_rmse_contrast",
+        "max_surface_deflection_rad",
+        "saturated_fraction",
+        "wall_time_s",
+        "steps",
+    ] {
         assert!(!j[k].is_null(), "missing {k}");
     }
     let f = arr(&j, "fault_rmse");
@@ -38,7 +65,13 @@ fn ideal_reproduction_meets_targets_and_has_every_key() {
         assert!(f[i] <= 0.15, "fault RMSE axis {i}: {}", f[i]);
         assert!(tc[i] / tf[i] >= 5.0, "ratio axis {i}: {}", tc[i] / tf[i]);
     }
-    for f in ["signals.csv", "fig2_fault_estimate.svg", "fig3_attitude_tracking.svg", "fig4_surface_deflections.svg", "summary.json"] {
+    for f in [
+        "signals.csv",
+        "fig2_fault_estimate.svg",
+        "fig3_attitude_tracking.svg",
+        "fig4_surface_deflections.svg",
+        "summary.json",
+    ] {
         assert!(out.join(f).exists(), "{f} not written");
     }
 }
@@ -50,7 +83,12 @@ fn real_limits_ftc_not_worse_than_contrast() {
     let tf = arr(&j, "track_rmse_ftc");
     let tc = arr(&j, "track_rmse_contrast");
     for i in 0..3 {
-        assert!(tf[i] <= tc[i], "axis {i}: FTC {} > contrast {}", tf[i], tc[i]);
+        assert!(
+            tf[i] <= tc[i],
+            "axis {i}: FTC {} > contrast {}",
+            tf[i],
+            tc[i]
+        );
     }
     assert!(j["saturated_fraction"].as_f64().unwrap() > 0.0);
 }
@@ -70,7 +108,9 @@ fn refused(args: &[&str], file_text: Option<(&str, String)>, expect: &[&str]) {
     let dir = tmp("bad");
     std::fs::create_dir_all(&dir).unwrap();
     let mut cmd = bin();
-    cmd.args(["reproduce", "cao2019", "--duration", "3", "--out"]).arg(dir.join("o")).args(args);
+    cmd.args(["reproduce", "cao2019", "--duration", "3", "--out"])
+        .arg(dir.join("o"))
+        .args(args);
     if let Some((flag, text)) = file_text {
         let f = dir.join("input.toml");
         std::fs::write(&f, text).unwrap();
@@ -88,12 +128,45 @@ fn refused(args: &[&str], file_text: Option<(&str, String)>, expect: &[&str]) {
 #[test]
 fn bad_airframes_and_parameters_are_refused_naming_key_and_file() {
     let af = mavftc::sitl::airframe::CAO2019_TOML;
-    refused(&[], Some(("--airframe", af.replace("izz_kg_m2 = 11.3", ""))), &["izz_kg_m2", "input.toml"]);
-    refused(&[], Some(("--airframe", af.replace("ixx_kg_m2 = 2.56", "ixx_kg_m2 = -1.0"))), &["mass.ixx_kg_m2", "input.toml"]);
-    refused(&[], Some(("--airframe", af.replace("ixz_kg_m2 = 0.5", "ixz_kg_m2 = 6.0"))), &["mass.ixz_kg_m2", "invertible"]);
-    refused(&[], Some(("--airframe", af.replace("cl_p = -0.19", "cl_p = nan"))), &["aero.cl_p", "finite"]);
+    refused(
+        &[],
+        Some(("--airframe", af.replace("izz_kg_m2 = 11.3", ""))),
+        &["izz_kg_m2", "input.toml"],
+    );
+    refused(
+        &[],
+        Some((
+            "--airframe",
+            af.replace("ixx_kg_m2 = 2.56", "ixx_kg_m2 = -1.0"),
+        )),
+        &["mass.ixx_kg_m2", "input.toml"],
+    );
+    refused(
+        &[],
+        Some((
+            "--airframe",
+            af.replace("ixz_kg_m2 = 0.5", "ixz_kg_m2 = 6.0"),
+        )),
+        &["mass.ixz_kg_m2", "invertible"],
+    );
+    refused(
+        &[],
+        Some(("--airframe", af.replace("cl_p = -0.19", "cl_p = nan"))),
+        &["aero.cl_p", "finite"],
+    );
     let cfg = mavftc::config::Config::default_toml();
-    refused(&[], Some(("--config", cfg.replace("width_rad_s = 1.0", "width_rad_s = -0.5"))), &["observer.width_rad_s", "input.toml"]);
-    refused(&[], Some(("--config", cfg.replace("lambda1 = 5.0", ""))), &["lambda1", "input.toml"]);
+    refused(
+        &[],
+        Some((
+            "--config",
+            cfg.replace("width_rad_s = 1.0", "width_rad_s = -0.5"),
+        )),
+        &["observer.width_rad_s", "input.toml"],
+    );
+    refused(
+        &[],
+        Some(("--config", cfg.replace("lambda1 = 5.0", ""))),
+        &["lambda1", "input.toml"],
+    );
     refused(&["--set", "observer.gamma=nan"], None, &["observer.gamma"]);
 }

@@ -93,7 +93,11 @@ impl ActuatorBank {
             ActuatorModel::Real => {
                 if dt_s != self.alpha_dt_s {
                     for i in 0..self.n {
-                        self.alpha[i] = if self.lag_s[i] > 0.0 { 1.0 - (-dt_s / self.lag_s[i]).exp() } else { 1.0 };
+                        self.alpha[i] = if self.lag_s[i] > 0.0 {
+                            1.0 - (-dt_s / self.lag_s[i]).exp()
+                        } else {
+                            1.0
+                        };
                     }
                     self.alpha_dt_s = dt_s;
                 }

@@ -21,11 +21,18 @@ pub const CAO2019_TOML: &str = include_str!("../airframes/cao2019.toml");
 #[derive(Debug, thiserror::Error)]
 pub enum AirframeError {
     #[error("cannot read airframe file {path}: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("airframe file {path}: {message}")]
     Parse { path: PathBuf, message: String },
     #[error("airframe file {path}: key `{key}`: {reason}")]
-    Invalid { path: PathBuf, key: String, reason: String },
+    Invalid {
+        path: PathBuf,
+        key: String,
+        reason: String,
+    },
 }
 
 /// Mass properties. Inertia about body FRD axes; the product `ixz` enters as printed in
@@ -170,8 +177,10 @@ impl Airframe {
 
     /// Read and validate an airframe file.
     pub fn load(path: &Path) -> Result<Self, AirframeError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|source| AirframeError::Io { path: path.to_path_buf(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| AirframeError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
         Self::from_toml_str(&text, path)
     }
 
@@ -194,9 +203,15 @@ impl Airframe {
     pub fn inertia(&self) -> Mat3 {
         let m = &self.mass;
         Mat3::new(
-            m.ixx_kg_m2, 0.0, m.ixz_kg_m2, //
-            0.0, m.iyy_kg_m2, 0.0, //
-            m.ixz_kg_m2, 0.0, m.izz_kg_m2,
+            m.ixx_kg_m2,
+            0.0,
+            m.ixz_kg_m2, //
+            0.0,
+            m.iyy_kg_m2,
+            0.0, //
+            m.ixz_kg_m2,
+            0.0,
+            m.izz_kg_m2,
         )
     }
 
@@ -217,11 +232,19 @@ impl Airframe {
             reason: reason.to_string(),
         };
         let finite = |key: &str, v: f64| {
-            if v.is_finite() { Ok(()) } else { Err(bad(key, &format!("must be finite, got {v}"))) }
+            if v.is_finite() {
+                Ok(())
+            } else {
+                Err(bad(key, &format!("must be finite, got {v}")))
+            }
         };
         let positive = |key: &str, v: f64| {
             finite(key, v)?;
-            if v > 0.0 { Ok(()) } else { Err(bad(key, &format!("must be > 0, got {v}"))) }
+            if v > 0.0 {
+                Ok(())
+            } else {
+                Err(bad(key, &format!("must be > 0, got {v}")))
+            }
         };
         let m = &self.mass;
         positive("mass.mass_kg", m.mass_kg)?;
@@ -261,7 +284,10 @@ impl Airframe {
         if self.surfaces.is_empty() || self.surfaces.len() > MAX_SURFACES {
             return Err(bad(
                 "surface",
-                &format!("between 1 and {MAX_SURFACES} surfaces required, got {}", self.surfaces.len()),
+                &format!(
+                    "between 1 and {MAX_SURFACES} surfaces required, got {}",
+                    self.surfaces.len()
+                ),
             ));
         }
         let mut channels = [false; 256];
@@ -290,7 +316,11 @@ impl Airframe {
                 return Err(bad(&k("servo.channel"), "channel used by another surface"));
             }
             channels[c.channel as usize] = true;
-            for (f, v) in [("servo.min_us", c.min_us), ("servo.trim_us", c.trim_us), ("servo.max_us", c.max_us)] {
+            for (f, v) in [
+                ("servo.min_us", c.min_us),
+                ("servo.trim_us", c.trim_us),
+                ("servo.max_us", c.max_us),
+            ] {
                 finite(&k(f), v)?;
             }
             if !(c.min_us < c.trim_us && c.trim_us < c.max_us) {
@@ -340,7 +370,10 @@ mod tests {
     #[test]
     fn singular_inertia_is_refused() {
         let e = err_of(&CAO2019_TOML.replace("ixz_kg_m2 = 0.5", "ixz_kg_m2 = 5.3785"));
-        assert!(e.contains("mass.ixz_kg_m2") && e.contains("invertible"), "{e}");
+        assert!(
+            e.contains("mass.ixz_kg_m2") && e.contains("invertible"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -31,20 +31,38 @@ pub struct DisturbanceConfig {
 
 impl Default for DisturbanceConfig {
     fn default() -> Self {
-        Self { sigma_rad_s2: 0.5, band_lo_hz: 0.5, band_hi_hz: 5.0, components: 6 }
+        Self {
+            sigma_rad_s2: 0.5,
+            band_lo_hz: 0.5,
+            band_hi_hz: 5.0,
+            components: 6,
+        }
     }
 }
 
 impl DisturbanceConfig {
     pub fn validate(&self) -> Result<(), String> {
         if !(self.sigma_rad_s2.is_finite() && self.sigma_rad_s2 >= 0.0) {
-            return Err(format!("sigma_rad_s2 must be finite and >= 0, got {}", self.sigma_rad_s2));
+            return Err(format!(
+                "sigma_rad_s2 must be finite and >= 0, got {}",
+                self.sigma_rad_s2
+            ));
         }
-        if !(self.band_lo_hz.is_finite() && self.band_lo_hz > 0.0 && self.band_hi_hz.is_finite() && self.band_hi_hz >= self.band_lo_hz) {
-            return Err(format!("need 0 < band_lo_hz <= band_hi_hz, got {}..{}", self.band_lo_hz, self.band_hi_hz));
+        if !(self.band_lo_hz.is_finite()
+            && self.band_lo_hz > 0.0
+            && self.band_hi_hz.is_finite()
+            && self.band_hi_hz >= self.band_lo_hz)
+        {
+            return Err(format!(
+                "need 0 < band_lo_hz <= band_hi_hz, got {}..{}",
+                self.band_lo_hz, self.band_hi_hz
+            ));
         }
         if self.components == 0 || self.components > MAX_COMPONENTS {
-            return Err(format!("components must be 1..={MAX_COMPONENTS}, got {}", self.components));
+            return Err(format!(
+                "components must be 1..={MAX_COMPONENTS}, got {}",
+                self.components
+            ));
         }
         Ok(())
     }
@@ -90,7 +108,12 @@ impl Disturbance {
                 o.amp *= scale;
             }
         }
-        Self { osc, n, rot_dt_s: f64::NAN, steps: 0 }
+        Self {
+            osc,
+            n,
+            rot_dt_s: f64::NAN,
+            steps: 0,
+        }
     }
 
     /// r at the current time (rad/s²).
@@ -167,7 +190,10 @@ mod tests {
 
     #[test]
     fn rotation_matches_closed_form() {
-        let cfg = DisturbanceConfig { components: 1, ..Default::default() };
+        let cfg = DisturbanceConfig {
+            components: 1,
+            ..Default::default()
+        };
         let mut d = Disturbance::new(&cfg, 3);
         let o = d.osc[0][0];
         let ph = o.sin.atan2(o.cos);

@@ -39,10 +39,16 @@ pub enum SurfaceFault {
         #[serde(default)]
         angle_rad: Option<f64>,
     },
-    HardOver { positive: bool },
+    HardOver {
+        positive: bool,
+    },
     Float,
-    LossOfEffectiveness { eta: f64 },
-    Bias { bias_rad: f64 },
+    LossOfEffectiveness {
+        eta: f64,
+    },
+    Bias {
+        bias_rad: f64,
+    },
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -71,9 +77,9 @@ pub enum Fault {
     Additive { fault: AdditiveFault },
 }
 
-/// A fault with its onset and time profile.
+/// A fault with its onset and time profile. (No `deny_unknown_fields` here: serde cannot
+/// combine it with `flatten`; the inner tagged enums still refuse unknown keys.)
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
 pub struct FaultSpec {
     #[serde(flatten)]
     pub fault: Fault,
@@ -92,7 +98,10 @@ pub enum FaultError {
 }
 
 fn invalid(field: &'static str, reason: impl Into<String>) -> FaultError {
-    FaultError::Invalid { field, reason: reason.into() }
+    FaultError::Invalid {
+        field,
+        reason: reason.into(),
+    }
 }
 
 impl FaultSpec {
@@ -100,36 +109,61 @@ impl FaultSpec {
     /// the current simulation time (onsets in the past are refused).
     pub fn validate(&self, limits_rad: &[f64], now_s: f64) -> Result<(), FaultError> {
         if !self.onset_s.is_finite() {
-            return Err(invalid("onset_s", format!("must be finite, got {}", self.onset_s)));
+            return Err(invalid(
+                "onset_s",
+                format!("must be finite, got {}", self.onset_s),
+            ));
         }
         if self.onset_s < now_s - 1e-9 {
-            return Err(invalid("onset_s", format!("{} s is in the past (now {now_s} s)", self.onset_s)));
+            return Err(invalid(
+                "onset_s",
+                format!("{} s is in the past (now {now_s} s)", self.onset_s),
+            ));
         }
         self.profile.validate().map_err(|r| invalid("profile", r))?;
         let finite = |field: &'static str, v: f64| {
-            if v.is_finite() { Ok(()) } else { Err(invalid(field, format!("must be finite, got {v}"))) }
+            if v.is_finite() {
+                Ok(())
+            } else {
+                Err(invalid(field, format!("must be finite, got {v}")))
+            }
         };
         match self.fault {
             Fault::Surface { index, fault } => {
                 let Some(&lim) = limits_rad.get(index) else {
-                    return Err(invalid("index", format!("unknown surface {index} (airframe has {})", limits_rad.len())));
+                    return Err(invalid(
+                        "index",
+                        format!(
+                            "unknown surface {index} (airframe has {})",
+                            limits_rad.len()
+                        ),
+                    ));
                 };
                 match fault {
                     SurfaceFault::Stuck { angle_rad: Some(a) } => {
                         finite("angle_rad", a)?;
                         if a.abs() > lim + 1e-12 {
-                            return Err(invalid("angle_rad", format!("{a} rad is beyond the surface limit ±{lim} rad")));
+                            return Err(invalid(
+                                "angle_rad",
+                                format!("{a} rad is beyond the surface limit ±{lim} rad"),
+                            ));
                         }
                     }
                     SurfaceFault::LossOfEffectiveness { eta } => {
                         if !(eta.is_finite() && (0.0..=1.0).contains(&eta)) {
-                            return Err(invalid("eta", format!("effectiveness must be in [0, 1], got {eta}")));
+                            return Err(invalid(
+                                "eta",
+                                format!("effectiveness must be in [0, 1], got {eta}"),
+                            ));
                         }
                     }
                     SurfaceFault::Bias { bias_rad } => {
                         finite("bias_rad", bias_rad)?;
                         if bias_rad.abs() > lim {
-                            return Err(invalid("bias_rad", format!("{bias_rad} rad exceeds the surface limit ±{lim} rad")));
+                            return Err(invalid(
+                                "bias_rad",
+                                format!("{bias_rad} rad exceeds the surface limit ±{lim} rad"),
+                            ));
                         }
                     }
                     _ => {}
@@ -137,7 +171,10 @@ impl FaultSpec {
             }
             Fault::Gyro { axis, fault } => {
                 if axis > 2 {
-                    return Err(invalid("axis", format!("gyro axis must be 0 (p), 1 (q) or 2 (r), got {axis}")));
+                    return Err(invalid(
+                        "axis",
+                        format!("gyro axis must be 0 (p), 1 (q) or 2 (r), got {axis}"),
+                    ));
                 }
                 match fault {
                     GyroFault::Bias { bias_rad_s } => finite("bias_rad_s", bias_rad_s)?,
@@ -145,18 +182,25 @@ impl FaultSpec {
                     GyroFault::Scale { factor } => finite("factor", factor)?,
                     GyroFault::Noise { std_rad_s } => {
                         if !(std_rad_s.is_finite() && std_rad_s >= 0.0) {
-                            return Err(invalid("std_rad_s", format!("must be finite and >= 0, got {std_rad_s}")));
+                            return Err(invalid(
+                                "std_rad_s",
+                                format!("must be finite and >= 0, got {std_rad_s}"),
+                            ));
                         }
                     }
                     GyroFault::Stuck => {}
                 }
             }
-            Fault::Additive { fault: AdditiveFault::Constant { f_rad_s2 } } => {
+            Fault::Additive {
+                fault: AdditiveFault::Constant { f_rad_s2 },
+            } => {
                 for v in f_rad_s2 {
                     finite("f_rad_s2", v)?;
                 }
             }
-            Fault::Additive { fault: AdditiveFault::Cao2019 } => {}
+            Fault::Additive {
+                fault: AdditiveFault::Cao2019,
+            } => {}
         }
         Ok(())
     }
@@ -182,7 +226,11 @@ impl FaultSet {
 
     /// Add a fault (validate it first with [`FaultSpec::validate`]).
     pub fn insert(&mut self, spec: FaultSpec) -> Result<usize, FaultError> {
-        let i = self.slots.iter().position(Option::is_none).ok_or(FaultError::Full)?;
+        let i = self
+            .slots
+            .iter()
+            .position(Option::is_none)
+            .ok_or(FaultError::Full)?;
         self.slots[i] = Some(Slot { spec, held: None });
         Ok(i)
     }
@@ -194,7 +242,10 @@ impl FaultSet {
 
     /// The faults that are scheduled or active, with their current profile factor g.
     pub fn iter(&self, t_s: f64) -> impl Iterator<Item = (&FaultSpec, f64)> {
-        self.slots.iter().flatten().map(move |s| (&s.spec, s.spec.profile.value(t_s - s.spec.onset_s)))
+        self.slots
+            .iter()
+            .flatten()
+            .map(move |s| (&s.spec, s.spec.profile.value(t_s - s.spec.onset_s)))
     }
 
     pub fn is_empty(&self) -> bool {
@@ -208,7 +259,11 @@ impl FaultSet {
                 let g = s.spec.profile.value(t_s - s.spec.onset_s);
                 match fault {
                     SurfaceFault::HardOver { positive } if g > 0.5 => {
-                        cmd[index] = if positive { limits_rad[index] } else { -limits_rad[index] };
+                        cmd[index] = if positive {
+                            limits_rad[index]
+                        } else {
+                            -limits_rad[index]
+                        };
                     }
                     SurfaceFault::Bias { bias_rad } => cmd[index] += g * bias_rad,
                     _ => {}
@@ -276,7 +331,9 @@ impl FaultSet {
                 let g = s.spec.profile.value(tau);
                 match fault {
                     GyroFault::Bias { bias_rad_s } => gyro[axis] += g * bias_rad_s,
-                    GyroFault::Drift { rate_rad_s2 } => gyro[axis] += g * rate_rad_s2 * tau.max(0.0),
+                    GyroFault::Drift { rate_rad_s2 } => {
+                        gyro[axis] += g * rate_rad_s2 * tau.max(0.0)
+                    }
                     GyroFault::Scale { factor } => gyro[axis] *= 1.0 + g * (factor - 1.0),
                     GyroFault::Stuck => {
                         if g > 0.5 {
@@ -314,23 +371,65 @@ mod tests {
 
     #[test]
     fn validation_refuses_bad_values() {
-        let mk = |fault| FaultSpec { fault, onset_s: 1.0, profile: Profile::Step };
-        let e = mk(Fault::Surface { index: 7, fault: SurfaceFault::Float }).validate(&limits(), 0.0);
+        let mk = |fault| FaultSpec {
+            fault,
+            onset_s: 1.0,
+            profile: Profile::Step,
+        };
+        let e = mk(Fault::Surface {
+            index: 7,
+            fault: SurfaceFault::Float,
+        })
+        .validate(&limits(), 0.0);
         assert!(e.unwrap_err().to_string().contains("unknown surface"));
-        let e = mk(Fault::Surface { index: 0, fault: SurfaceFault::LossOfEffectiveness { eta: 1.2 } });
-        assert!(e.validate(&limits(), 0.0).unwrap_err().to_string().contains("[0, 1]"));
-        let e = mk(Fault::Surface { index: 0, fault: SurfaceFault::Stuck { angle_rad: Some(f64::NAN) } });
-        assert!(e.validate(&limits(), 0.0).unwrap_err().to_string().contains("finite"));
-        let e = mk(Fault::Gyro { axis: 3, fault: GyroFault::Stuck });
+        let e = mk(Fault::Surface {
+            index: 0,
+            fault: SurfaceFault::LossOfEffectiveness { eta: 1.2 },
+        });
+        assert!(e
+            .validate(&limits(), 0.0)
+            .unwrap_err()
+            .to_string()
+            .contains("[0, 1]"));
+        let e = mk(Fault::Surface {
+            index: 0,
+            fault: SurfaceFault::Stuck {
+                angle_rad: Some(f64::NAN),
+            },
+        });
+        assert!(e
+            .validate(&limits(), 0.0)
+            .unwrap_err()
+            .to_string()
+            .contains("finite"));
+        let e = mk(Fault::Gyro {
+            axis: 3,
+            fault: GyroFault::Stuck,
+        });
         assert!(e.validate(&limits(), 0.0).is_err());
-        let e = mk(Fault::Gyro { axis: 0, fault: GyroFault::Stuck });
-        assert!(e.validate(&limits(), 2.0).unwrap_err().to_string().contains("past"));
+        let e = mk(Fault::Gyro {
+            axis: 0,
+            fault: GyroFault::Stuck,
+        });
+        assert!(e
+            .validate(&limits(), 2.0)
+            .unwrap_err()
+            .to_string()
+            .contains("past"));
     }
 
     #[test]
     fn stuck_holds_position_at_onset() {
         let mut fs = FaultSet::new();
-        fs.insert(FaultSpec { fault: Fault::Surface { index: 1, fault: SurfaceFault::Stuck { angle_rad: None } }, onset_s: 1.0, profile: Profile::Step }).unwrap();
+        fs.insert(FaultSpec {
+            fault: Fault::Surface {
+                index: 1,
+                fault: SurfaceFault::Stuck { angle_rad: None },
+            },
+            onset_s: 1.0,
+            profile: Profile::Step,
+        })
+        .unwrap();
         let mut pos = SurfaceVec::zeros();
         pos[1] = 0.2;
         assert_eq!(fs.apply_to_positions(0.5, &mut pos)[1], 0.2);
@@ -344,7 +443,15 @@ mod tests {
     #[test]
     fn loss_of_effectiveness_scales() {
         let mut fs = FaultSet::new();
-        fs.insert(FaultSpec { fault: Fault::Surface { index: 0, fault: SurfaceFault::LossOfEffectiveness { eta: 0.25 } }, onset_s: 0.0, profile: Profile::Step }).unwrap();
+        fs.insert(FaultSpec {
+            fault: Fault::Surface {
+                index: 0,
+                fault: SurfaceFault::LossOfEffectiveness { eta: 0.25 },
+            },
+            onset_s: 0.0,
+            profile: Profile::Step,
+        })
+        .unwrap();
         let mut pos = SurfaceVec::zeros();
         pos[0] = 0.4;
         assert!((fs.apply_to_positions(0.1, &mut pos)[0] - 0.1).abs() < 1e-15);
@@ -353,8 +460,24 @@ mod tests {
     #[test]
     fn two_gyro_faults_at_once() {
         let mut fs = FaultSet::new();
-        fs.insert(FaultSpec { fault: Fault::Gyro { axis: 0, fault: GyroFault::Bias { bias_rad_s: 0.1 } }, onset_s: 0.0, profile: Profile::Step }).unwrap();
-        fs.insert(FaultSpec { fault: Fault::Gyro { axis: 2, fault: GyroFault::Drift { rate_rad_s2: 0.01 } }, onset_s: 1.0, profile: Profile::Step }).unwrap();
+        fs.insert(FaultSpec {
+            fault: Fault::Gyro {
+                axis: 0,
+                fault: GyroFault::Bias { bias_rad_s: 0.1 },
+            },
+            onset_s: 0.0,
+            profile: Profile::Step,
+        })
+        .unwrap();
+        fs.insert(FaultSpec {
+            fault: Fault::Gyro {
+                axis: 2,
+                fault: GyroFault::Drift { rate_rad_s2: 0.01 },
+            },
+            onset_s: 1.0,
+            profile: Profile::Step,
+        })
+        .unwrap();
         let mut rng = rand::rngs::StdRng::seed_from_u64(1);
         let mut g = Vec3::new(1.0, 1.0, 1.0);
         fs.apply_to_gyro(3.0, &mut g, &mut rng);

@@ -11,7 +11,11 @@ pub fn body_rates_from_euler(euler_rad: &Vec3, euler_dot_rad_s: &Vec3) -> Vec3 {
     let (sphi, cphi) = euler_rad[0].sin_cos();
     let (sth, cth) = euler_rad[1].sin_cos();
     let (pd, td, yd) = (euler_dot_rad_s[0], euler_dot_rad_s[1], euler_dot_rad_s[2]);
-    Vec3::new(pd - yd * sth, td * cphi + yd * sphi * cth, -td * sphi + yd * cphi * cth)
+    Vec3::new(
+        pd - yd * sth,
+        td * cphi + yd * sphi * cth,
+        -td * sphi + yd * cphi * cth,
+    )
 }
 
 /// Time derivative of [`body_rates_from_euler`] (rad/s²), given the Euler accelerations.
@@ -23,8 +27,12 @@ pub fn body_rates_dot_from_euler(euler_rad: &Vec3, euler_dot: &Vec3, euler_ddot:
     let (phidd, thdd, psidd) = (euler_ddot[0], euler_ddot[1], euler_ddot[2]);
     Vec3::new(
         phidd - psidd * sth - psid * cth * thd,
-        thdd * cphi - thd * sphi * phid + psidd * sphi * cth + psid * (cphi * phid * cth - sphi * sth * thd),
-        -thdd * sphi - thd * cphi * phid + psidd * cphi * cth + psid * (-sphi * phid * cth - cphi * sth * thd),
+        thdd * cphi - thd * sphi * phid
+            + psidd * sphi * cth
+            + psid * (cphi * phid * cth - sphi * sth * thd),
+        -thdd * sphi - thd * cphi * phid
+            + psidd * cphi * cth
+            + psid * (-sphi * phid * cth - cphi * sth * thd),
     )
 }
 
@@ -69,8 +77,13 @@ pub fn propagate(q: &UnitQuaternion<f64>, rates_rad_s: &Vec3, dt_s: f64) -> Unit
 /// Wrap an angle to (−π, π].
 #[inline]
 pub fn wrap_pi(a: f64) -> f64 {
-    let w = (a + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI;
-    if w <= -std::f64::consts::PI { w + 2.0 * std::f64::consts::PI } else { w }
+    let w =
+        (a + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI;
+    if w <= -std::f64::consts::PI {
+        w + 2.0 * std::f64::consts::PI
+    } else {
+        w
+    }
 }
 
 #[cfg(test)]
@@ -87,9 +100,13 @@ mod tests {
 
     #[test]
     fn derivative_matches_finite_difference() {
-        let traj = |t: f64| (Vec3::new(t.sin(), 0.5 * (1.0 - (-t).exp()), t.cos()),
-                             Vec3::new(t.cos(), 0.5 * (-t).exp(), -t.sin()),
-                             Vec3::new(-t.sin(), -0.5 * (-t).exp(), -t.cos()));
+        let traj = |t: f64| {
+            (
+                Vec3::new(t.sin(), 0.5 * (1.0 - (-t).exp()), t.cos()),
+                Vec3::new(t.cos(), 0.5 * (-t).exp(), -t.sin()),
+                Vec3::new(-t.sin(), -0.5 * (-t).exp(), -t.cos()),
+            )
+        };
         let t = 0.7;
         let h = 1e-6;
         let (e, ed, edd) = traj(t);
@@ -119,7 +136,11 @@ mod tests {
     #[test]
     fn propagation_matches_scaled_axis_exponential() {
         let q = quat_from_euler(&Vec3::new(0.1, 0.2, 0.3));
-        for w in [Vec3::new(0.3, -0.2, 0.5), Vec3::new(1e-6, 0.0, 2e-6), Vec3::new(20.0, 0.0, 0.0)] {
+        for w in [
+            Vec3::new(0.3, -0.2, 0.5),
+            Vec3::new(1e-6, 0.0, 2e-6),
+            Vec3::new(20.0, 0.0, 0.0),
+        ] {
             let a = propagate(&q, &w, 1e-3);
             let b = q * UnitQuaternion::from_scaled_axis(w * 1e-3);
             assert!(a.angle_to(&b) < 1e-12);

@@ -44,7 +44,11 @@ impl Profile {
         match *self {
             Profile::Step => 1.0,
             Profile::Pulse { width_s } => {
-                if tau_s < width_s { 1.0 } else { 0.0 }
+                if tau_s < width_s {
+                    1.0
+                } else {
+                    0.0
+                }
             }
             Profile::Oscillatory { omega_rad_s } => (omega_rad_s * tau_s).sin(),
             Profile::Triangular { period_s } => {
@@ -56,7 +60,11 @@ impl Profile {
             }
             Profile::Incipient { omega_rad_s } => 1.0 - (-omega_rad_s * tau_s).exp(),
             Profile::Intermittent { period_s, duty } => {
-                if (tau_s / period_s).fract() < duty { 1.0 } else { 0.0 }
+                if (tau_s / period_s).fract() < duty {
+                    1.0
+                } else {
+                    0.0
+                }
             }
         }
     }
@@ -64,7 +72,11 @@ impl Profile {
     /// Check the parameters; the error names the field.
     pub fn validate(&self) -> Result<(), String> {
         let pos = |name: &str, v: f64| {
-            if v.is_finite() && v > 0.0 { Ok(()) } else { Err(format!("profile.{name} must be finite and > 0, got {v}")) }
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(format!("profile.{name} must be finite and > 0, got {v}"))
+            }
         };
         match *self {
             Profile::Step => Ok(()),
@@ -75,7 +87,11 @@ impl Profile {
             Profile::Triangular { period_s } => pos("period_s", period_s),
             Profile::Intermittent { period_s, duty } => {
                 pos("period_s", period_s)?;
-                if duty.is_finite() && duty > 0.0 && duty < 1.0 { Ok(()) } else { Err(format!("profile.duty must be in (0, 1), got {duty}")) }
+                if duty.is_finite() && duty > 0.0 && duty < 1.0 {
+                    Ok(())
+                } else {
+                    Err(format!("profile.duty must be in (0, 1), got {duty}"))
+                }
             }
         }
     }
@@ -97,7 +113,10 @@ mod tests {
         assert!((inc.value(2.0) - (1.0 - (-1.0f64).exp())).abs() < 1e-12);
         let sig = Profile::Sigmoidal { omega_rad_s: 2.0 };
         assert!((sig.value(2.5) - 0.5).abs() < 1e-12);
-        let im = Profile::Intermittent { period_s: 1.0, duty: 0.3 };
+        let im = Profile::Intermittent {
+            period_s: 1.0,
+            duty: 0.3,
+        };
         assert_eq!(im.value(0.2), 1.0);
         assert_eq!(im.value(0.5), 0.0);
         assert_eq!(im.value(1.1), 1.0);
@@ -105,7 +124,16 @@ mod tests {
 
     #[test]
     fn bad_parameters_named() {
-        assert!(Profile::Pulse { width_s: f64::NAN }.validate().unwrap_err().contains("width_s"));
-        assert!(Profile::Intermittent { period_s: 1.0, duty: 1.5 }.validate().unwrap_err().contains("duty"));
+        assert!(Profile::Pulse { width_s: f64::NAN }
+            .validate()
+            .unwrap_err()
+            .contains("width_s"));
+        assert!(Profile::Intermittent {
+            period_s: 1.0,
+            duty: 1.5
+        }
+        .validate()
+        .unwrap_err()
+        .contains("duty"));
     }
 }

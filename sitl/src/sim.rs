@@ -34,7 +34,12 @@ pub struct SimConfig {
 
 impl Default for SimConfig {
     fn default() -> Self {
-        Self { actuators: ActuatorModel::Real, disturbance: None, gyro_noise_std_rad_s: 0.0, seed: 0 }
+        Self {
+            actuators: ActuatorModel::Real,
+            disturbance: None,
+            gyro_noise_std_rad_s: 0.0,
+            seed: 0,
+        }
     }
 }
 
@@ -86,10 +91,23 @@ impl Simulator {
         Self {
             plant: Plant::new(af),
             limits_rad: actuators.limits_rad(),
-            limit_list: af.surfaces.iter().map(|s| if cfg.actuators == ActuatorModel::Ideal { f64::INFINITY } else { s.limit_rad }).collect(),
+            limit_list: af
+                .surfaces
+                .iter()
+                .map(|s| {
+                    if cfg.actuators == ActuatorModel::Ideal {
+                        f64::INFINITY
+                    } else {
+                        s.limit_rad
+                    }
+                })
+                .collect(),
             actuators,
             faults: FaultSet::new(),
-            disturbance: cfg.disturbance.filter(|d| d.sigma_rad_s2 > 0.0).map(|d| Disturbance::new(&d, cfg.seed)),
+            disturbance: cfg
+                .disturbance
+                .filter(|d| d.sigma_rad_s2 > 0.0)
+                .map(|d| Disturbance::new(&d, cfg.seed)),
             noise_std_rad_s: cfg.gyro_noise_std_rad_s,
             rng: StdRng::seed_from_u64(cfg.seed ^ 0x6779_726f_6e6f_6973),
             state: SimState {
@@ -151,7 +169,8 @@ impl Simulator {
         let t0 = self.state.t_s;
         let mut cmd = *cmd_rad;
         if !self.faults.is_empty() {
-            self.faults.apply_to_commands(t0, &mut cmd, &self.limits_rad);
+            self.faults
+                .apply_to_commands(t0, &mut cmd, &self.limits_rad);
         }
         let mut pos = self.actuators.step(&cmd, dt_s);
         let eff = if self.faults.is_empty() {
@@ -161,7 +180,11 @@ impl Simulator {
             self.actuators.set_positions(&pos);
             eff
         };
-        let f = if self.faults.is_empty() { Vec3::zeros() } else { self.faults.additive(t0 + 0.5 * dt_s) };
+        let f = if self.faults.is_empty() {
+            Vec3::zeros()
+        } else {
+            self.faults.additive(t0 + 0.5 * dt_s)
+        };
         let r = match &mut self.disturbance {
             Some(d) => {
                 let r = d.value();
@@ -177,7 +200,8 @@ impl Simulator {
         self.state.rates_rad_s = x1;
         let mut gyro = x1;
         if !self.faults.is_empty() {
-            self.faults.apply_to_gyro(self.state.t_s, &mut gyro, &mut self.rng);
+            self.faults
+                .apply_to_gyro(self.state.t_s, &mut gyro, &mut self.rng);
         }
         if self.noise_std_rad_s > 0.0 {
             for i in 0..3 {
@@ -202,7 +226,12 @@ mod tests {
     #[test]
     fn deterministic_for_a_seed() {
         let af = Airframe::cao2019();
-        let cfg = SimConfig { disturbance: Some(DisturbanceConfig::default()), gyro_noise_std_rad_s: 0.01, seed: 5, ..Default::default() };
+        let cfg = SimConfig {
+            disturbance: Some(DisturbanceConfig::default()),
+            gyro_noise_std_rad_s: 0.01,
+            seed: 5,
+            ..Default::default()
+        };
         let run = |cfg: &SimConfig| {
             let mut s = Simulator::new(&af, cfg);
             let mut cmd = SurfaceVec::zeros();
@@ -213,28 +242,51 @@ mod tests {
             *s.state()
         };
         assert_eq!(run(&cfg), run(&cfg));
-        assert_ne!(run(&cfg).gyro_rad_s, run(&SimConfig { seed: 6, ..cfg }).gyro_rad_s);
+        assert_ne!(
+            run(&cfg).gyro_rad_s,
+            run(&SimConfig { seed: 6, ..cfg }).gyro_rad_s
+        );
     }
 
     #[test]
     fn stuck_surface_ignores_commands() {
         let af = Airframe::cao2019();
         let mut s = Simulator::new(&af, &SimConfig::default());
-        s.inject(FaultSpec { fault: Fault::Surface { index: 4, fault: SurfaceFault::Stuck { angle_rad: Some(0.1) } }, onset_s: 0.0, profile: Profile::Step }).unwrap();
+        s.inject(FaultSpec {
+            fault: Fault::Surface {
+                index: 4,
+                fault: SurfaceFault::Stuck {
+                    angle_rad: Some(0.1),
+                },
+            },
+            onset_s: 0.0,
+            profile: Profile::Step,
+        })
+        .unwrap();
         let mut cmd = SurfaceVec::zeros();
         cmd[4] = -0.3;
         for _ in 0..100 {
             s.step(&cmd, 1e-3);
         }
         assert_eq!(s.state().surfaces_rad[4], 0.1);
-        assert!(s.state().rates_rad_s[2] > 0.0, "positive rudder gives positive yaw acceleration");
+        assert!(
+            s.state().rates_rad_s[2] > 0.0,
+            "positive rudder gives positive yaw acceleration"
+        );
     }
 
     #[test]
     fn bad_fault_is_refused_and_sim_keeps_running() {
         let af = Airframe::cao2019();
         let mut s = Simulator::new(&af, &SimConfig::default());
-        let bad = FaultSpec { fault: Fault::Surface { index: 9, fault: SurfaceFault::Float }, onset_s: 0.0, profile: Profile::Step };
+        let bad = FaultSpec {
+            fault: Fault::Surface {
+                index: 9,
+                fault: SurfaceFault::Float,
+            },
+            onset_s: 0.0,
+            profile: Profile::Step,
+        };
         assert!(s.inject(bad).is_err());
         s.step(&SurfaceVec::zeros(), 1e-3);
         assert!(s.faults().is_empty());

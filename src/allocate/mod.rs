@@ -21,16 +21,26 @@ pub struct SurfaceBounds {
 impl SurfaceBounds {
     /// No bounds (ideal actuators).
     pub fn unbounded() -> Self {
-        Self { lo_rad: SurfaceVec::from_element(f64::NEG_INFINITY), hi_rad: SurfaceVec::from_element(f64::INFINITY) }
+        Self {
+            lo_rad: SurfaceVec::from_element(f64::NEG_INFINITY),
+            hi_rad: SurfaceVec::from_element(f64::INFINITY),
+        }
     }
 
     /// Position limits ±`limit_rad` intersected with what the rate limit reaches from
     /// `previous_rad` within `dt_s`.
-    pub fn from_limits(limit_rad: &SurfaceVec, rate_rad_s: &SurfaceVec, previous_rad: &SurfaceVec, dt_s: f64) -> Self {
+    pub fn from_limits(
+        limit_rad: &SurfaceVec,
+        rate_rad_s: &SurfaceVec,
+        previous_rad: &SurfaceVec,
+        dt_s: f64,
+    ) -> Self {
         let mut b = Self::unbounded();
         for i in 0..limit_rad.len() {
             let reach = rate_rad_s[i] * dt_s;
-            b.lo_rad[i] = (-limit_rad[i]).max(previous_rad[i] - reach).min(limit_rad[i]);
+            b.lo_rad[i] = (-limit_rad[i])
+                .max(previous_rad[i] - reach)
+                .min(limit_rad[i]);
             b.hi_rad[i] = limit_rad[i].min(previous_rad[i] + reach).max(-limit_rad[i]);
         }
         b
@@ -53,5 +63,10 @@ pub struct Allocation {
 /// The allocation seam. Must not allocate.
 pub trait Allocator: Send {
     fn name(&self) -> &'static str;
-    fn allocate(&mut self, v_rad_s2: &Vec3, b: &mavftc_sitl::Effectiveness, bounds: &SurfaceBounds) -> Allocation;
+    fn allocate(
+        &mut self,
+        v_rad_s2: &Vec3,
+        b: &mavftc_sitl::Effectiveness,
+        bounds: &SurfaceBounds,
+    ) -> Allocation;
 }

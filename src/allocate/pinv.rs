@@ -20,14 +20,23 @@ fn min_norm(b: &Effectiveness, free: &[bool; MAX_SURFACES], v: &Vec3) -> Surface
     }
     let g: Mat3 = bf * bf.transpose();
     let eps = 1e-12 * (1.0 + g.trace());
-    let g_inv = (g + Mat3::identity() * eps).try_inverse().unwrap_or_else(Mat3::zeros);
+    let g_inv = (g + Mat3::identity() * eps)
+        .try_inverse()
+        .unwrap_or_else(Mat3::zeros);
     bf.transpose() * (g_inv * v)
 }
 
 fn finish(u: SurfaceVec, b: &Effectiveness, v: &Vec3, bounds: &SurfaceBounds) -> Allocation {
     let achieved = b * u;
-    let saturated = (0..MAX_SURFACES).any(|i| b.column(i).norm() > 0.0 && (u[i] <= bounds.lo_rad[i] || u[i] >= bounds.hi_rad[i]));
-    Allocation { u_rad: u, achieved_rad_s2: achieved, unattained_rad_s2: v - achieved, saturated }
+    let saturated = (0..MAX_SURFACES).any(|i| {
+        b.column(i).norm() > 0.0 && (u[i] <= bounds.lo_rad[i] || u[i] >= bounds.hi_rad[i])
+    });
+    Allocation {
+        u_rad: u,
+        achieved_rad_s2: achieved,
+        unattained_rad_s2: v - achieved,
+        saturated,
+    }
 }
 
 /// `u = clip(B⁺ v)`.
@@ -95,7 +104,11 @@ impl Allocator for Prioritised {
             for _ in 0..12 {
                 let mid = 0.5 * (lo + hi);
                 let w = f(mid);
-                if attained(&redistribute(&w, b, bounds), &w) { lo = mid } else { hi = mid }
+                if attained(&redistribute(&w, b, bounds), &w) {
+                    lo = mid
+                } else {
+                    hi = mid
+                }
             }
             lo
         };
@@ -109,7 +122,12 @@ impl Allocator for Prioritised {
         };
         // Report against the original demand.
         let achieved = b * out.u_rad;
-        Allocation { achieved_rad_s2: achieved, unattained_rad_s2: v - achieved, saturated: true, ..out }
+        Allocation {
+            achieved_rad_s2: achieved,
+            unattained_rad_s2: v - achieved,
+            saturated: true,
+            ..out
+        }
     }
 }
 
@@ -178,7 +196,10 @@ mod tests {
     fn redistribution_recovers_what_clipping_loses() {
         let bb = b();
         let lim = SurfaceVec::from_element(0.4363);
-        let bounds = SurfaceBounds { lo_rad: -lim, hi_rad: lim };
+        let bounds = SurfaceBounds {
+            lo_rad: -lim,
+            hi_rad: lim,
+        };
         // Pitch demand that saturates the elevators under B⁺ but not when ailerons help.
         let v = Vec3::new(0.0, 2.0, 0.0);
         let clip = PseudoInverse.allocate(&v, &bb, &bounds);
@@ -193,13 +214,23 @@ mod tests {
     fn prioritised_keeps_roll_and_pitch_when_yaw_is_unattainable() {
         let bb = b();
         let lim = SurfaceVec::from_element(0.4363);
-        let bounds = SurfaceBounds { lo_rad: -lim, hi_rad: lim };
+        let bounds = SurfaceBounds {
+            lo_rad: -lim,
+            hi_rad: lim,
+        };
         let v = Vec3::new(1.0, 0.5, 3.0); // yaw far beyond the rudder's authority
         let a = Prioritised.allocate(&v, &bb, &bounds);
-        assert!(a.unattained_rad_s2[0].abs() < 1e-3 && a.unattained_rad_s2[1].abs() < 1e-3, "{}", a.unattained_rad_s2);
+        assert!(
+            a.unattained_rad_s2[0].abs() < 1e-3 && a.unattained_rad_s2[1].abs() < 1e-3,
+            "{}",
+            a.unattained_rad_s2
+        );
         assert!(a.achieved_rad_s2[2] > 0.3);
         let r = Redistributed.allocate(&v, &bb, &bounds);
-        assert!(r.unattained_rad_s2[0].abs() + r.unattained_rad_s2[1].abs() > a.unattained_rad_s2[0].abs() + a.unattained_rad_s2[1].abs());
+        assert!(
+            r.unattained_rad_s2[0].abs() + r.unattained_rad_s2[1].abs()
+                > a.unattained_rad_s2[0].abs() + a.unattained_rad_s2[1].abs()
+        );
     }
 
     #[test]

@@ -43,7 +43,13 @@ pub struct FtcController {
 
 impl FtcController {
     pub fn new(model: ControlModel, params: FtcParams, variant: FtcVariant) -> Self {
-        Self { model, params, variant, int_e: Vec3::zeros(), int2_e: Vec3::zeros() }
+        Self {
+            model,
+            params,
+            variant,
+            int_e: Vec3::zeros(),
+            int2_e: Vec3::zeros(),
+        }
     }
 
     /// ∫e (rad) and ∬e (rad·s).
@@ -65,7 +71,14 @@ impl Controller for FtcController {
         self.int2_e = Vec3::zeros();
     }
 
-    fn step(&mut self, r: &Reference, y: &Vec3, est: &Estimate, dt_s: f64, unattained: &Vec3) -> ControlTerms {
+    fn step(
+        &mut self,
+        r: &Reference,
+        y: &Vec3,
+        est: &Estimate,
+        dt_s: f64,
+        unattained: &Vec3,
+    ) -> ControlTerms {
         let p = &self.params;
         let e = y - r.rates_rad_s;
         for i in 0..3 {
@@ -78,7 +91,11 @@ impl Controller for FtcController {
                 self.int2_e[i] += self.int_e[i] * dt_s;
             }
         }
-        let nominal = r.rates_dot_rad_s2 - p.lambda1 * e - p.lambda2 * self.int_e - self.model.a(y) * y - self.model.q();
+        let nominal = r.rates_dot_rad_s2
+            - p.lambda1 * e
+            - p.lambda2 * self.int_e
+            - self.model.a(y) * y
+            - self.model.q();
         let (compensation, robust) = match self.variant {
             FtcVariant::Robust => {
                 let s_bar = e + p.lambda1 * self.int_e + p.lambda2 * self.int2_e;
@@ -87,7 +104,12 @@ impl Controller for FtcController {
             }
             FtcVariant::Contrast => (Vec3::zeros(), Vec3::zeros()),
         };
-        ControlTerms { virtual_rad_s2: nominal + compensation + robust, compensation_rad_s2: compensation, robust_rad_s2: robust, error_rad_s: e }
+        ControlTerms {
+            virtual_rad_s2: nominal + compensation + robust,
+            compensation_rad_s2: compensation,
+            robust_rad_s2: robust,
+            error_rad_s: e,
+        }
     }
 }
 
@@ -102,8 +124,14 @@ mod tests {
         let model = ControlModel::from_airframe(&Airframe::cao2019());
         let mut c = FtcController::new(model, FtcParams::default(), FtcVariant::Robust);
         let y = Vec3::new(0.2, -0.1, 0.3);
-        let r = Reference { rates_rad_s: Vec3::new(0.1, 0.0, 0.2), rates_dot_rad_s2: Vec3::new(0.5, 0.1, -0.2) };
-        let est = Estimate { fault_rad_s2: Vec3::new(0.3, 0.2, 0.1), ..Default::default() };
+        let r = Reference {
+            rates_rad_s: Vec3::new(0.1, 0.0, 0.2),
+            rates_dot_rad_s2: Vec3::new(0.5, 0.1, -0.2),
+        };
+        let est = Estimate {
+            fault_rad_s2: Vec3::new(0.3, 0.2, 0.1),
+            ..Default::default()
+        };
         let t = c.step(&r, &y, &est, 0.0, &Vec3::zeros());
         let f = Vec3::new(0.4, 0.1, 0.0);
         let x_dot = model.a(&y) * y + model.q() + t.virtual_rad_s2 + f;
@@ -118,8 +146,17 @@ mod tests {
     fn contrast_ignores_the_estimate() {
         let model = ControlModel::from_airframe(&Airframe::cao2019());
         let mut c = FtcController::new(model, FtcParams::default(), FtcVariant::Contrast);
-        let est = Estimate { fault_rad_s2: Vec3::new(9.0, 9.0, 9.0), ..Default::default() };
-        let t1 = c.step(&Reference::default(), &Vec3::zeros(), &est, 0.0, &Vec3::zeros());
+        let est = Estimate {
+            fault_rad_s2: Vec3::new(9.0, 9.0, 9.0),
+            ..Default::default()
+        };
+        let t1 = c.step(
+            &Reference::default(),
+            &Vec3::zeros(),
+            &est,
+            0.0,
+            &Vec3::zeros(),
+        );
         assert_eq!(t1.compensation_rad_s2, Vec3::zeros());
     }
 }

@@ -38,5 +38,12 @@ pub struct ControlTerms {
 pub trait Controller: Send {
     fn name(&self) -> &'static str;
     fn reset(&mut self);
-    fn step(&mut self, r: &Reference, y_rad_s: &Vec3, est: &Estimate, dt_s: f64, unattained_rad_s2: &Vec3) -> ControlTerms;
+    fn step(
+        &mut self,
+        r: &Reference,
+        y_rad_s: &Vec3,
+        est: &Estimate,
+        dt_s: f64,
+        unattained_rad_s2: &Vec3,
+    ) -> ControlTerms;
 }

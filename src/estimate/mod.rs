@@ -8,6 +8,7 @@
 //! Methods: [`rbf`] (seed 000, the RBF adaptive observer). The high-gain and MLNN observers
 //! (seed 001), MMAE/EMMAE banks (seed 002) and the UKF-PF (seed 003) implement the same trait.
 
+pub mod highgain;
 pub mod rbf;
 
 use mavftc_sitl::{SurfaceVec, Vec3};

@@ -66,7 +66,14 @@ impl RbfObserver {
         let p_inv = p.try_inverse().unwrap_or_else(Mat3::identity);
         let h = 0.5 * p_inv * params.q_lyapunov();
         let g = params.grid_per_axis;
-        let coord = |i: usize| if g == 1 { 0.0 } else { -params.centre_span_rad_s + 2.0 * params.centre_span_rad_s * i as f64 / (g - 1) as f64 };
+        let coord = |i: usize| {
+            if g == 1 {
+                0.0
+            } else {
+                -params.centre_span_rad_s
+                    + 2.0 * params.centre_span_rad_s * i as f64 / (g - 1) as f64
+            }
+        };
         let grid: Vec<f64> = (0..g).map(coord).collect();
         let mut centres = Vec::with_capacity(g * g * g);
         for i in 0..g {
@@ -149,7 +156,11 @@ impl RbfObserver {
         let proj = self.prev_proj;
         let norm2: f64 = self.w.iter().map(|w| w.norm_squared()).sum();
         let c0 = norm2 > self.m_w * self.m_w && proj < 0.0;
-        let k_proj = if c0 { self.gamma * proj / (self.m_w * self.m_w) } else { 0.0 };
+        let k_proj = if c0 {
+            self.gamma * proj / (self.m_w * self.m_w)
+        } else {
+            0.0
+        };
         let mut new_norm2 = 0.0;
         for (w, &eta) in self.w.iter_mut().zip(&self.eta) {
             let dw = -self.gamma * eta * pe + k_proj * *w;
@@ -196,7 +207,12 @@ impl FaultEstimator for RbfObserver {
         self.partial_rate = a * self.x_hat + f_hat + k * e + self.model.q();
         self.prev_e = e;
         self.prev_proj = (self.p * e).dot(&f_hat);
-        Estimate { x_hat_rad_s: self.x_hat, fault_rad_s2: f_hat, residual_rad_s: e, sensor_fault_rad_s: Vec3::zeros() }
+        Estimate {
+            x_hat_rad_s: self.x_hat,
+            fault_rad_s2: f_hat,
+            residual_rad_s: e,
+            sensor_fault_rad_s: Vec3::zeros(),
+        }
     }
 }
 
@@ -245,7 +261,14 @@ mod tests {
         let dt = 1e-3;
         let mut est = Estimate::default();
         for k in 0..20_000 {
-            est = o.step(&Sample { t_s: k as f64 * dt, gyro_rad_s: x, surfaces_rad: u }, dt);
+            est = o.step(
+                &Sample {
+                    t_s: k as f64 * dt,
+                    gyro_rad_s: x,
+                    surfaces_rad: u,
+                },
+                dt,
+            );
             x += (model.rhs(&x, &u) + f) * dt;
         }
         assert!((est.fault_rad_s2 - f).norm() < 1e-2, "{}", est.fault_rad_s2);
@@ -253,14 +276,24 @@ mod tests {
 
     #[test]
     fn projection_bounds_the_weights() {
-        let params = RbfParams { weight_bound: 0.5, ..RbfParams::default() };
+        let params = RbfParams {
+            weight_bound: 0.5,
+            ..RbfParams::default()
+        };
         let mut o = observer(&params);
         let u = SurfaceVec::zeros();
         // A measurement that keeps running away: without projection ‖Ŵ‖ grows without bound.
         let mut max: f64 = 0.0;
         for k in 0..20_000 {
             let y = Vec3::new(-(k as f64) * 1e-3, 0.0, 0.0);
-            o.step(&Sample { t_s: k as f64 * 1e-3, gyro_rad_s: y, surfaces_rad: u }, 1e-3);
+            o.step(
+                &Sample {
+                    t_s: k as f64 * 1e-3,
+                    gyro_rad_s: y,
+                    surfaces_rad: u,
+                },
+                1e-3,
+            );
             max = max.max(o.weight_norm());
         }
         assert!(max < 0.5 * 1.05, "‖Ŵ‖ reached {max}");

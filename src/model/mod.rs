@@ -34,6 +34,8 @@ pub struct ControlModel {
     damping: Mat3,
     b: Effectiveness,
     q: Vec3,
+    /// Whether `A(x)` has the rigid-body term `−I⁻¹ [x]ₓ I` (false for a rate-loop model).
+    gyroscopic: bool,
 }
 
 /// Relative errors applied to a model to study mismatch (1.0 = exact).
@@ -49,7 +51,11 @@ pub struct Mismatch {
 
 impl Default for Mismatch {
     fn default() -> Self {
-        Self { inertia: 1.0, damping: 1.0, control: 1.0 }
+        Self {
+            inertia: 1.0,
+            damping: 1.0,
+            control: 1.0,
+        }
     }
 }
 
@@ -64,12 +70,22 @@ impl ControlModel {
         // Invertibility is guaranteed by airframe validation.
         let inertia_inv = inertia.try_inverse().unwrap_or_else(Mat3::zeros);
         let qs = af.dynamic_pressure_pa() * af.geometry.wing_area_m2;
-        let (b, c, v) = (af.geometry.wing_span_m, af.geometry.mean_chord_m, af.flight.airspeed_m_s);
+        let (b, c, v) = (
+            af.geometry.wing_span_m,
+            af.geometry.mean_chord_m,
+            af.flight.airspeed_m_s,
+        );
         let a = &af.aero;
         let damping = Mat3::new(
-            qs * b * a.cl_p * b / (2.0 * v), 0.0, qs * b * a.cl_r * b / (2.0 * v),
-            0.0, qs * c * a.cm_q * c / (2.0 * v), 0.0,
-            0.0, 0.0, qs * b * a.cn_r * b / (2.0 * v),
+            qs * b * a.cl_p * b / (2.0 * v),
+            0.0,
+            qs * b * a.cl_r * b / (2.0 * v),
+            0.0,
+            qs * c * a.cm_q * c / (2.0 * v),
+            0.0,
+            0.0,
+            0.0,
+            qs * b * a.cn_r * b / (2.0 * v),
         ) * mm.damping;
         let mut m_delta = Effectiveness::zeros();
         for (j, s) in af.surfaces.iter().enumerate() {
@@ -90,13 +106,37 @@ impl ControlModel {
             damping,
             b: inertia_inv * m_delta,
             q: inertia_inv * m0,
+            gyroscopic: true,
+        }
+    }
+
+    /// The closed rate loop of an autopilot as a control-oriented model:
+    /// `ẋ = −x/τ + x_sp/τ` per axis, so `A = −I/τ`, `B = [I/τ, 0]` (the three "surfaces"
+    /// are the rate setpoints p, q, r in rad/s), `Q = 0`. The companion's FTC acts on it.
+    pub fn rate_loop(tau_s: f64) -> Self {
+        let mut b = Effectiveness::zeros();
+        for i in 0..3 {
+            b[(i, i)] = 1.0 / tau_s;
+        }
+        Self {
+            n_surfaces: 3,
+            inertia: Mat3::identity(),
+            inertia_inv: Mat3::identity(),
+            damping: -Mat3::identity() / tau_s,
+            b,
+            q: Vec3::zeros(),
+            gyroscopic: false,
         }
     }
 
     /// `A(x)` (1/s).
     #[inline]
     pub fn a(&self, x: &Vec3) -> Mat3 {
-        self.inertia_inv * (self.damping - skew(x) * self.inertia)
+        if self.gyroscopic {
+            self.inertia_inv * (self.damping - skew(x) * self.inertia)
+        } else {
+            self.inertia_inv * self.damping
+        }
     }
 
     /// `B` (rad/s² per rad).

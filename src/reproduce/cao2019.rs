@@ -48,7 +48,14 @@ pub struct Options {
 
 impl Default for Options {
     fn default() -> Self {
-        Self { actuators: ActuatorModel::Ideal, seed: 1, duration_s: 20.0, dt_s: 1e-3, sigma_rad_s2: 0.5, config: Config::default() }
+        Self {
+            actuators: ActuatorModel::Ideal,
+            seed: 1,
+            duration_s: 20.0,
+            dt_s: 1e-3,
+            sigma_rad_s2: 0.5,
+            config: Config::default(),
+        }
     }
 }
 
@@ -68,7 +75,10 @@ pub fn reference_euler(t: f64) -> (Vec3, Vec3, Vec3) {
 /// x_r and ẋ_r at t.
 pub fn reference(t: f64) -> Reference {
     let (e, ed, edd) = reference_euler(t);
-    Reference { rates_rad_s: body_rates_from_euler(&e, &ed), rates_dot_rad_s2: body_rates_dot_from_euler(&e, &ed, &edd) }
+    Reference {
+        rates_rad_s: body_rates_from_euler(&e, &ed),
+        rates_dot_rad_s2: body_rates_dot_from_euler(&e, &ed, &edd),
+    }
 }
 
 /// One logged step.
@@ -92,13 +102,22 @@ pub fn fly(af: &Airframe, opts: &Options, variant: FtcVariant, observer: &RbfPar
     let model = ControlModel::from_airframe(af);
     let sim_cfg = SimConfig {
         actuators: opts.actuators,
-        disturbance: Some(DisturbanceConfig { sigma_rad_s2: opts.sigma_rad_s2, ..DisturbanceConfig::default() }),
+        disturbance: Some(DisturbanceConfig {
+            sigma_rad_s2: opts.sigma_rad_s2,
+            ..DisturbanceConfig::default()
+        }),
         gyro_noise_std_rad_s: 0.0,
         seed: opts.seed,
     };
     let mut sim = Simulator::new(af, &sim_cfg);
     // Valid by construction (onset 0 at t = 0, step profile).
-    let _ = sim.inject(FaultSpec { fault: Fault::Additive { fault: AdditiveFault::Cao2019 }, onset_s: 0.0, profile: Profile::Step });
+    let _ = sim.inject(FaultSpec {
+        fault: Fault::Additive {
+            fault: AdditiveFault::Cao2019,
+        },
+        onset_s: 0.0,
+        profile: Profile::Step,
+    });
     let r0 = reference(0.0);
     sim.reset(r0.rates_rad_s, reference_euler(0.0).0);
     let mut obs = RbfObserver::new(model, observer);
@@ -118,7 +137,14 @@ pub fn fly(af: &Airframe, opts: &Options, variant: FtcVariant, observer: &RbfPar
         let t = k as f64 * opts.dt_s;
         let st = *sim.state();
         let dt = if k == 0 { 0.0 } else { opts.dt_s };
-        let est = obs.step(&Sample { t_s: t, gyro_rad_s: st.gyro_rad_s, surfaces_rad: u_prev }, dt);
+        let est = obs.step(
+            &Sample {
+                t_s: t,
+                gyro_rad_s: st.gyro_rad_s,
+                surfaces_rad: u_prev,
+            },
+            dt,
+        );
         let r = reference(t);
         let terms = ctrl.step(&r, &st.gyro_rad_s, &est, dt, &unattained);
         let bounds = match opts.actuators {
@@ -180,8 +206,14 @@ pub struct Figures {
 
 fn figures(ftc: &[Row], con: &[Row], n_surf: usize) -> Figures {
     let att = |r: &Row| Vec3::from_fn(|i, _| wrap_pi(r.euler[i] - r.euler_r[i]));
-    let maxdef = |rows: &[Row]| (0..n_surf).map(|j| rows.iter().map(|r| r.u_pos[j].abs()).fold(0.0, f64::max)).collect();
-    let sat = |rows: &[Row]| rows.iter().filter(|r| r.saturated).count() as f64 / rows.len().max(1) as f64;
+    let maxdef = |rows: &[Row]| {
+        (0..n_surf)
+            .map(|j| rows.iter().map(|r| r.u_pos[j].abs()).fold(0.0, f64::max))
+            .collect()
+    };
+    let sat = |rows: &[Row]| {
+        rows.iter().filter(|r| r.saturated).count() as f64 / rows.len().max(1) as f64
+    };
     let tf = rms(ftc, |r| r.x - r.x_r);
     let tc = rms(con, |r| r.x - r.x_r);
     Figures {
@@ -235,7 +267,10 @@ pub fn run(af: &Airframe, opts: &Options) -> Outcome {
     let obs = opts.config.observer;
     let ftc = fly(af, opts, FtcVariant::Robust, &obs);
     let contrast = fly(af, opts, FtcVariant::Contrast, &obs);
-    let paper = RbfParams { gamma: RbfParams::PAPER_GAMMA, ..obs };
+    let paper = RbfParams {
+        gamma: RbfParams::PAPER_GAMMA,
+        ..obs
+    };
     let ftc_p = fly(af, opts, FtcVariant::Robust, &paper);
     let con_p = fly(af, opts, FtcVariant::Contrast, &paper);
     let n = af.n_surfaces();
@@ -252,7 +287,10 @@ pub fn run(af: &Airframe, opts: &Options) -> Outcome {
             dt_s: opts.dt_s,
             gamma: obs.gamma,
             figures: figures(&ftc, &contrast, n),
-            paper_params: PaperFigures { gamma: paper.gamma, figures: figures(&ftc_p, &con_p, n) },
+            paper_params: PaperFigures {
+                gamma: paper.gamma,
+                figures: figures(&ftc_p, &con_p, n),
+            },
             wall_time_s: 0.0,
             steps: 4 * steps,
         },
@@ -309,8 +347,15 @@ pub fn csv(af: &Airframe, ftc: &[Row], con: &[Row]) -> String {
 }
 
 /// Figures equivalent to the paper's figs. 2-4, as SVG in `dir`.
-pub fn plots(af: &Airframe, dir: &Path, ftc: &[Row], con: &[Row]) -> Result<Vec<std::path::PathBuf>, String> {
-    let pts = |rows: &[Row], f: &dyn Fn(&Row) -> f64| decimate(rows.iter().map(|r| (r.t_s, f(r))).collect(), 2000);
+pub fn plots(
+    af: &Airframe,
+    dir: &Path,
+    ftc: &[Row],
+    con: &[Row],
+) -> Result<Vec<std::path::PathBuf>, String> {
+    let pts = |rows: &[Row], f: &dyn Fn(&Row) -> f64| {
+        decimate(rows.iter().map(|r| (r.t_s, f(r))).collect(), 2000)
+    };
     let axes = ["p", "q", "r"];
     let mut out = Vec::new();
     let p2 = dir.join("fig2_fault_estimate.svg");
@@ -318,7 +363,16 @@ pub fn plots(af: &Airframe, dir: &Path, ftc: &[Row], con: &[Row]) -> Result<Vec<
         .map(|i| Panel {
             title: format!("Fault f_{} and RBF estimate (FTC run)", axes[i]),
             y_label: "rad/s²",
-            series: vec![Series { name: "f", points: pts(ftc, &|r| r.f[i]) }, Series { name: "f̂", points: pts(ftc, &|r| r.f_hat[i]) }],
+            series: vec![
+                Series {
+                    name: "f",
+                    points: pts(ftc, &|r| r.f[i]),
+                },
+                Series {
+                    name: "f̂",
+                    points: pts(ftc, &|r| r.f_hat[i]),
+                },
+            ],
         })
         .collect();
     write_svg(&p2, "t (s)", &panels)?;
@@ -327,12 +381,24 @@ pub fn plots(af: &Airframe, dir: &Path, ftc: &[Row], con: &[Row]) -> Result<Vec<
     let names = ["roll φ", "pitch θ", "yaw ψ"];
     let panels: Vec<Panel> = (0..3)
         .map(|i| Panel {
-            title: format!("Attitude {} : reference, FTC (eq. 23), contrast (eq. 30)", names[i]),
+            title: format!(
+                "Attitude {} : reference, FTC (eq. 23), contrast (eq. 30)",
+                names[i]
+            ),
             y_label: "rad",
             series: vec![
-                Series { name: "reference", points: pts(ftc, &|r| r.euler_r[i]) },
-                Series { name: "FTC", points: pts(ftc, &|r| r.euler[i]) },
-                Series { name: "contrast", points: pts(con, &|r| r.euler[i]) },
+                Series {
+                    name: "reference",
+                    points: pts(ftc, &|r| r.euler_r[i]),
+                },
+                Series {
+                    name: "FTC",
+                    points: pts(ftc, &|r| r.euler[i]),
+                },
+                Series {
+                    name: "contrast",
+                    points: pts(con, &|r| r.euler[i]),
+                },
             ],
         })
         .collect();
@@ -346,10 +412,20 @@ pub fn plots(af: &Airframe, dir: &Path, ftc: &[Row], con: &[Row]) -> Result<Vec<
             .surfaces
             .iter()
             .enumerate()
-            .map(|(j, s)| Series { name: s.name.as_str(), points: pts(rows, &|r| r.u_pos[j]) })
+            .map(|(j, s)| Series {
+                name: s.name.as_str(),
+                points: pts(rows, &|r| r.u_pos[j]),
+            })
             .collect(),
     };
-    write_svg(&p4, "t (s)", &[mk(ftc, "Surface deflections, FTC (eq. 23)"), mk(con, "Surface deflections, contrast (eq. 30)")])?;
+    write_svg(
+        &p4,
+        "t (s)",
+        &[
+            mk(ftc, "Surface deflections, FTC (eq. 23)"),
+            mk(con, "Surface deflections, contrast (eq. 30)"),
+        ],
+    )?;
     out.push(p4);
     Ok(out)
 }

@@ -1,0 +1,541 @@
+//! Diagnosis parameters: every threshold of [`super`] with its meaning, unit and default.
+//!
+//! Inputs: none (plain data, loaded as the `[diagnosis]` section of the parameter file).
+//! Output: [`DiagnosisParams`] and its [`DIAG_PARAMS`] specs (`diagnosis.<key>`).
+//! Units: rad/s² for the actuator channel (the observer's lumped fault f̂), rad/s for the
+//! gyro channel, rad for surface angles, s for every time.
+//!
+//! How the actuator-channel threshold is built (see [`super::residual`]):
+//!
+//! ```text
+//! nominal f̂ ≈ r + ΔA(y) y + ΔB u,   ‖r‖ ≤ σ,   ‖ΔA y‖ ≤ ρ_A ‖A(y) y‖,   ‖ΔB u‖ ≤ ρ_B ‖B u‖
+//! residual  = dist(f̂_lp, {a A(y) y + c B u : |a| ≤ ρ_A, |c| ≤ ρ_B})      (rad/s²)
+//! fault if residual > σ + margin   for hold_s
+//! ```
+//!
+//! The reported threshold is `‖f̂_lp‖ − residual + σ + margin` (the adaptive threshold on
+//! ‖f̂_lp‖; both sides in rad/s²). `margin` covers the estimation noise of f̂ under gyro noise.
+//! A second test uses seed 000's ball: the observer error e_m = x̂ − y converges to
+//! ‖e_m‖ ≤ r0 = κσ, κ = 2 λmax(P)/λmin(Qₗ); ‖e_m‖ > ball_factor · r0 (held) also detects
+//! (faults faster than the network can follow).
+
+use serde::{Deserialize, Serialize};
+
+/// Tolerance on hold-time comparisons (s): sums of `dt_s` carry rounding, so a hold of
+/// 0.04 s reached in four steps of 0.01 s must count as reached.
+pub const TIME_EPS_S: f64 = 1e-9;
+
+/// Which statistic drives detection in [`super::seed000::Seed000Diagnoser`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DetectorKind {
+    /// Structured residual with the adaptive model-uncertainty threshold ([`super::residual`]).
+    Residual,
+    /// Seed 003's fault indicator d(k) on f̂ ([`super::indicator`]).
+    Indicator,
+}
+
+/// Diagnosis parameters. Every field is documented with its meaning; see [`DIAG_PARAMS`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DiagnosisParams {
+    /// Detection statistic.
+    pub detector: DetectorKind,
+    /// Disturbance bound σ (‖r‖ ≤ σ, rad/s²) assumed by the thresholds and r0.
+    pub sigma_rad_s2: f64,
+    /// Margin for the estimation noise of the low-passed f̂ (rad/s²).
+    pub margin_rad_s2: f64,
+    /// Relative model error ρ_A on A(y) y (0.2 = 20 %).
+    pub rel_error_a: f64,
+    /// Relative model error ρ_B on B u (0.2 = 20 %).
+    pub rel_error_b: f64,
+    /// Time constant of the low-pass on f̂ and on the uncertainty terms (s).
+    pub filter_tau_s: f64,
+    /// Time the residual must stay above threshold before a detection (s).
+    pub hold_s: f64,
+    /// Time the residual must stay below `exit_ratio` × threshold before a detection clears (s).
+    pub clear_s: f64,
+    /// Hysteresis: a detection clears below this fraction of the threshold.
+    pub exit_ratio: f64,
+    /// Factor on seed 000's ball radius r0 = κσ for the ‖e_m‖ test (0 disables the test).
+    pub ball_factor: f64,
+    /// Time constant of the exponentially weighted isolation window (s).
+    pub isolation_window_s: f64,
+    /// Least fraction of the fault signature's energy that one surface hypothesis must explain.
+    pub isolation_fit: f64,
+    /// Stuck angle within this of 0 (rad) is reported as float (same signature).
+    pub float_tol_rad: f64,
+    /// Stuck angle beyond this fraction of the surface limit is reported as hard-over.
+    pub hardover_frac: f64,
+    /// Loss of effectiveness is chosen over stuck only when its fit residual is below this
+    /// fraction of the stuck fit's (a near-constant command fits both; stuck is preferred).
+    pub loe_ratio: f64,
+    /// Time constant of the low-pass on the gyro − attitude-rate discrepancy (s).
+    pub gyro_tau_s: f64,
+    /// Gyro bias threshold per axis (rad/s).
+    pub gyro_bias_rad_s: f64,
+    /// Time the discrepancy must stay above threshold (s).
+    pub gyro_hold_s: f64,
+    /// Window over which the discrepancy's slope is fitted for drift (s).
+    pub gyro_drift_window_s: f64,
+    /// Slope above which a gyro fault is classified as drift (rad/s²).
+    pub gyro_drift_rad_s2: f64,
+    /// Seed 003 indicator window L1 (samples).
+    pub indicator_window: usize,
+    /// Seed 003 nominal variance P̄ of each f̂ component ((rad/s²)²).
+    pub indicator_var: f64,
+    /// Seed 003 threshold β on d(k).
+    pub indicator_beta: f64,
+    /// PX4 FD_FAIL_R: roll beyond this is an attitude failure (rad).
+    pub px4_fail_roll_rad: f64,
+    /// PX4 FD_FAIL_P: pitch beyond this is an attitude failure (rad).
+    pub px4_fail_pitch_rad: f64,
+    /// PX4 FD_FAIL_R_TTRI / FD_FAIL_P_TTRI: time beyond the limit before triggering (s).
+    pub px4_fail_hold_s: f64,
+    /// Supervisor: time a detection must persist in CONFIRMED before COMPENSATING (s).
+    pub compensate_after_s: f64,
+    /// Supervisor: unattained fraction of the virtual command entering DEGRADED.
+    pub degraded_enter: f64,
+    /// Supervisor: unattained fraction below which DEGRADED is left.
+    pub degraded_exit: f64,
+    /// Supervisor: hold time of the DEGRADED enter/exit conditions (s).
+    pub degraded_hold_s: f64,
+    /// Supervisor: time without detection before a fault state returns to NOMINAL (s).
+    pub recover_s: f64,
+}
+
+impl Default for DiagnosisParams {
+    /// Defaults and why:
+    /// - σ = 0.2 rad/s²: the largest turbulence level of the arena suites (seed 000's 0.5 is
+    ///   a proof bound; with it only faults above ≈ 0.8 rad/s² are detectable).
+    /// - margin 0.12 rad/s²: the low-passed f̂ of the RBF observer (γ = 30, τ = 15 ms) under
+    ///   0.003 rad/s gyro noise at 1 kHz stays within ≈ 0.05 rad/s² (measured over nominal
+    ///   arena hours); ×2.4 for tails.
+    /// - ρ_A = ρ_B = 0.2: the arena's model mismatch (±20 % on the A y and B u terms).
+    /// - τ = 15 ms, hold 40 ms: detection in ≈ 60-80 ms for a step fault of twice the
+    ///   threshold; shorter holds let disturbance peaks through.
+    /// - clear after 1 s below 80 % of the threshold (hysteresis).
+    /// - r0 factor 1: seed 000's ball as is.
+    /// - isolation window 0.15 s and fit 0.8: a single-surface signature explains > 95 % of the
+    ///   f̂ energy in clean runs; mismatch and disturbance eat the rest.
+    /// - float within 0.03 rad of 0, hard-over beyond 90 % of the limit; LOE only when it fits
+    ///   twice as well as a stuck surface (loe_ratio 0.5).
+    /// - gyro: τ 50 ms, 0.025 rad/s for 60 ms (half the smallest target bias 0.05 rad/s);
+    ///   drift if the slope over 1 s exceeds 0.02 rad/s².
+    /// - indicator: L1 = 100 samples, P̄ = 0.01 (rad/s²)², β = 8 (d is 2·KL of the window's
+    ///   Gaussian from the nominal one; see [`super::indicator`]).
+    /// - PX4: FD_FAIL_R = FD_FAIL_P = 60°, FD_FAIL_R_TTRI = FD_FAIL_P_TTRI = 0.3 s.
+    /// - supervisor: compensating 0.2 s after confirmation; DEGRADED when more than 20 % of
+    ///   the virtual command is unattained for 0.5 s, left below 10 % for 0.5 s;
+    ///   NOMINAL again after 2 s without detection.
+    fn default() -> Self {
+        Self {
+            detector: DetectorKind::Residual,
+            sigma_rad_s2: 0.2,
+            margin_rad_s2: 0.12,
+            rel_error_a: 0.2,
+            rel_error_b: 0.2,
+            filter_tau_s: 0.015,
+            hold_s: 0.04,
+            clear_s: 1.0,
+            exit_ratio: 0.8,
+            ball_factor: 1.0,
+            isolation_window_s: 0.15,
+            isolation_fit: 0.8,
+            float_tol_rad: 0.03,
+            hardover_frac: 0.9,
+            loe_ratio: 0.5,
+            gyro_tau_s: 0.05,
+            gyro_bias_rad_s: 0.025,
+            gyro_hold_s: 0.06,
+            gyro_drift_window_s: 1.0,
+            gyro_drift_rad_s2: 0.02,
+            indicator_window: 100,
+            indicator_var: 0.01,
+            indicator_beta: 8.0,
+            px4_fail_roll_rad: 60f64.to_radians(),
+            px4_fail_pitch_rad: 60f64.to_radians(),
+            px4_fail_hold_s: 0.3,
+            compensate_after_s: 0.2,
+            degraded_enter: 0.2,
+            degraded_exit: 0.1,
+            degraded_hold_s: 0.5,
+            recover_s: 2.0,
+        }
+    }
+}
+
+/// Why a parameter set was refused; names the key.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("parameter `diagnosis.{key}`: {reason}")]
+pub struct DiagnosisParamsError {
+    pub key: &'static str,
+    pub reason: String,
+}
+
+macro_rules! p {
+    ($name:expr, $unit:expr, $min:expr, $max:expr, $doc:expr) => {
+        crate::config::ParamSpec {
+            name: $name,
+            unit: $unit,
+            min: $min as f64,
+            max: $max as f64,
+            doc: $doc,
+        }
+    };
+}
+
+/// Every diagnosis parameter (`diagnosis.<key>`), in field order.
+pub const DIAG_PARAMS: &[crate::config::ParamSpec] = &[
+    p!(
+        "diagnosis.detector",
+        "-",
+        0,
+        1,
+        "\"residual\" (structured residual, adaptive threshold) or \"indicator\" (seed 003 d(k))"
+    ),
+    p!(
+        "diagnosis.sigma_rad_s2",
+        "rad/s²",
+        0.0,
+        100.0,
+        "disturbance bound σ (‖r‖ ≤ σ) used by the threshold and r0 = κσ"
+    ),
+    p!(
+        "diagnosis.margin_rad_s2",
+        "rad/s²",
+        0.0,
+        100.0,
+        "margin for the estimation noise of the low-passed f̂"
+    ),
+    p!(
+        "diagnosis.rel_error_a",
+        "-",
+        0.0,
+        2.0,
+        "relative model error ρ_A on A(y) y"
+    ),
+    p!(
+        "diagnosis.rel_error_b",
+        "-",
+        0.0,
+        2.0,
+        "relative model error ρ_B on B u"
+    ),
+    p!(
+        "diagnosis.filter_tau_s",
+        "s",
+        0.0,
+        10.0,
+        "low-pass time constant on f̂ and the uncertainty terms"
+    ),
+    p!(
+        "diagnosis.hold_s",
+        "s",
+        0.0,
+        10.0,
+        "residual above threshold this long before detection (debounce)"
+    ),
+    p!(
+        "diagnosis.clear_s",
+        "s",
+        0.0,
+        100.0,
+        "residual below exit_ratio × threshold this long before the detection clears"
+    ),
+    p!(
+        "diagnosis.exit_ratio",
+        "-",
+        0.0,
+        1.0,
+        "hysteresis: fraction of the threshold below which a detection clears"
+    ),
+    p!(
+        "diagnosis.ball_factor",
+        "-",
+        0.0,
+        100.0,
+        "factor on seed 000's ball radius r0 = 2 λmax(P)/λmin(Qₗ) σ for the ‖e_m‖ test; 0 = off"
+    ),
+    p!(
+        "diagnosis.isolation_window_s",
+        "s",
+        1e-3,
+        100.0,
+        "time constant of the exponentially weighted isolation window"
+    ),
+    p!(
+        "diagnosis.isolation_fit",
+        "-",
+        0.0,
+        1.0,
+        "least fraction of the fault-signature energy one surface must explain"
+    ),
+    p!(
+        "diagnosis.float_tol_rad",
+        "rad",
+        0.0,
+        1.0,
+        "reconstructed stuck angle within this of 0 is reported as float"
+    ),
+    p!(
+        "diagnosis.hardover_frac",
+        "-",
+        0.0,
+        1.0,
+        "reconstructed stuck angle beyond this fraction of the limit is hard-over"
+    ),
+    p!(
+        "diagnosis.loe_ratio",
+        "-",
+        0.0,
+        1.0,
+        "LOE is chosen over stuck when its fit residual is below this fraction of the stuck fit's"
+    ),
+    p!(
+        "diagnosis.gyro_tau_s",
+        "s",
+        1e-4,
+        10.0,
+        "low-pass time constant on the gyro − attitude-rate discrepancy"
+    ),
+    p!(
+        "diagnosis.gyro_bias_rad_s",
+        "rad/s",
+        1e-6,
+        10.0,
+        "gyro discrepancy threshold per axis"
+    ),
+    p!(
+        "diagnosis.gyro_hold_s",
+        "s",
+        0.0,
+        10.0,
+        "gyro discrepancy above threshold this long before detection"
+    ),
+    p!(
+        "diagnosis.gyro_drift_window_s",
+        "s",
+        0.01,
+        100.0,
+        "window of the slope fit that tells drift from bias"
+    ),
+    p!(
+        "diagnosis.gyro_drift_rad_s2",
+        "rad/s²",
+        0.0,
+        100.0,
+        "discrepancy slope above which a gyro fault is drift"
+    ),
+    p!(
+        "diagnosis.indicator_window",
+        "samples",
+        3,
+        100000,
+        "seed 003 window L1"
+    ),
+    p!(
+        "diagnosis.indicator_var",
+        "(rad/s²)²",
+        1e-12,
+        1e6,
+        "seed 003 nominal variance P̄ of each f̂ component"
+    ),
+    p!(
+        "diagnosis.indicator_beta",
+        "-",
+        0.0,
+        1e6,
+        "seed 003 threshold β on d(k)"
+    ),
+    p!(
+        "diagnosis.px4_fail_roll_rad",
+        "rad",
+        0.0,
+        3.2,
+        "PX4 FD_FAIL_R (default 60°)"
+    ),
+    p!(
+        "diagnosis.px4_fail_pitch_rad",
+        "rad",
+        0.0,
+        3.2,
+        "PX4 FD_FAIL_P (default 60°)"
+    ),
+    p!(
+        "diagnosis.px4_fail_hold_s",
+        "s",
+        0.0,
+        60.0,
+        "PX4 FD_FAIL_R_TTRI / FD_FAIL_P_TTRI (default 0.3 s)"
+    ),
+    p!(
+        "diagnosis.compensate_after_s",
+        "s",
+        0.0,
+        60.0,
+        "supervisor: CONFIRMED → COMPENSATING after the detection persisted this long"
+    ),
+    p!(
+        "diagnosis.degraded_enter",
+        "-",
+        0.0,
+        1.0,
+        "supervisor: unattained fraction of the virtual command that enters DEGRADED"
+    ),
+    p!(
+        "diagnosis.degraded_exit",
+        "-",
+        0.0,
+        1.0,
+        "supervisor: unattained fraction below which DEGRADED is left (< degraded_enter)"
+    ),
+    p!(
+        "diagnosis.degraded_hold_s",
+        "s",
+        0.0,
+        60.0,
+        "supervisor: hold time of the DEGRADED enter/exit conditions"
+    ),
+    p!(
+        "diagnosis.recover_s",
+        "s",
+        0.0,
+        600.0,
+        "supervisor: time without detection before returning to NOMINAL"
+    ),
+];
+
+impl DiagnosisParams {
+    /// Check every value against [`DIAG_PARAMS`] and the cross-field rules.
+    pub fn validate(&self) -> Result<(), DiagnosisParamsError> {
+        let vals: [(&'static str, f64); 30] = [
+            ("sigma_rad_s2", self.sigma_rad_s2),
+            ("margin_rad_s2", self.margin_rad_s2),
+            ("rel_error_a", self.rel_error_a),
+            ("rel_error_b", self.rel_error_b),
+            ("filter_tau_s", self.filter_tau_s),
+            ("hold_s", self.hold_s),
+            ("clear_s", self.clear_s),
+            ("exit_ratio", self.exit_ratio),
+            ("ball_factor", self.ball_factor),
+            ("isolation_window_s", self.isolation_window_s),
+            ("isolation_fit", self.isolation_fit),
+            ("float_tol_rad", self.float_tol_rad),
+            ("hardover_frac", self.hardover_frac),
+            ("loe_ratio", self.loe_ratio),
+            ("gyro_tau_s", self.gyro_tau_s),
+            ("gyro_bias_rad_s", self.gyro_bias_rad_s),
+            ("gyro_hold_s", self.gyro_hold_s),
+            ("gyro_drift_window_s", self.gyro_drift_window_s),
+            ("gyro_drift_rad_s2", self.gyro_drift_rad_s2),
+            ("indicator_window", self.indicator_window as f64),
+            ("indicator_var", self.indicator_var),
+            ("indicator_beta", self.indicator_beta),
+            ("px4_fail_roll_rad", self.px4_fail_roll_rad),
+            ("px4_fail_pitch_rad", self.px4_fail_pitch_rad),
+            ("px4_fail_hold_s", self.px4_fail_hold_s),
+            ("compensate_after_s", self.compensate_after_s),
+            ("degraded_enter", self.degraded_enter),
+            ("degraded_exit", self.degraded_exit),
+            ("degraded_hold_s", self.degraded_hold_s),
+            ("recover_s", self.recover_s),
+        ];
+        for (key, v) in vals {
+            let spec = DIAG_PARAMS
+                .iter()
+                .find(|s| s.name.strip_prefix("diagnosis.") == Some(key));
+            if !v.is_finite() {
+                return Err(DiagnosisParamsError {
+                    key,
+                    reason: format!("must be finite, got {v}"),
+                });
+            }
+            if let Some(s) = spec {
+                if v < s.min || v > s.max {
+                    return Err(DiagnosisParamsError {
+                        key,
+                        reason: format!("{v} {} is outside [{}, {}]", s.unit, s.min, s.max),
+                    });
+                }
+            }
+        }
+        if self.degraded_exit >= self.degraded_enter {
+            return Err(DiagnosisParamsError {
+                key: "degraded_exit",
+                reason: format!(
+                    "must be below degraded_enter ({}) for hysteresis, got {}",
+                    self.degraded_enter, self.degraded_exit
+                ),
+            });
+        }
+        if self.exit_ratio <= 0.0 {
+            return Err(DiagnosisParamsError {
+                key: "exit_ratio",
+                reason: "must be > 0".into(),
+            });
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid_and_every_field_has_a_spec() {
+        DiagnosisParams::default().validate().unwrap();
+        let v = toml::Value::try_from(DiagnosisParams::default()).unwrap();
+        let keys: Vec<String> = v
+            .as_table()
+            .unwrap()
+            .keys()
+            .map(|k| format!("diagnosis.{k}"))
+            .collect();
+        for k in &keys {
+            assert!(
+                DIAG_PARAMS.iter().any(|p| &p.name == k),
+                "no ParamSpec for {k}"
+            );
+        }
+        for p in DIAG_PARAMS {
+            assert!(
+                keys.iter().any(|k| k == p.name),
+                "ParamSpec {} has no field",
+                p.name
+            );
+        }
+    }
+
+    #[test]
+    fn bad_values_name_the_key() {
+        let p = DiagnosisParams {
+            hold_s: -1.0,
+            ..Default::default()
+        };
+        assert!(p
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("diagnosis.hold_s"));
+        let p = DiagnosisParams {
+            sigma_rad_s2: f64::NAN,
+            ..Default::default()
+        };
+        assert!(p.validate().unwrap_err().to_string().contains("finite"));
+        let p = DiagnosisParams {
+            degraded_exit: 0.5,
+            ..Default::default()
+        };
+        assert!(p
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("degraded_exit"));
+        let e = toml::from_str::<DiagnosisParams>("bogus = 1")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("bogus"), "{e}");
+    }
+}

@@ -1,0 +1,273 @@
+//! Detection: structured residual of the lumped fault estimate with an adaptive
+//! model-uncertainty threshold, debounced (threshold + hold time, hysteresis on release).
+//!
+//! Inputs per step (body FRD): the low-passed fault estimate f̂ (rad/s²), the model terms
+//! `A(y) y` and `B u` (rad/s², low-passed with the same filter so that the comparison is
+//! consistent), the observer error e_m = x̂ − y (rad/s) and `dt_s`.
+//! Output: [`ResidualOut`]: residual (rad/s²), the adaptive threshold on ‖f̂‖ (rad/s²), the raw
+//! and the debounced decision.
+//!
+//! Without a fault, f̂ ≈ r + ΔA(y) y + ΔB u with ‖r‖ ≤ σ and relative model errors bounded by
+//! ρ_A, ρ_B. The residual is the distance from f̂ to the set of estimates that model error
+//! alone can produce:
+//!
+//! ```text
+//! res = min_{|a| ≤ ρ_A, |c| ≤ ρ_B} ‖f̂ − a·A(y) y − c·B u‖,   fault ⇔ res > σ + margin
+//! ```
+//!
+//! (a box-constrained least-squares problem in two variables, solved exactly: interior
+//! solution or the best of the four edges). This is tighter than the triangle bound
+//! `‖f̂‖ > σ + margin + ρ_A‖A y‖ + ρ_B‖B u‖` for faults that do not line up with A y or B u,
+//! and never looser. The reported threshold on ‖f̂‖ is `‖f̂‖ − res + σ + margin`.
+//! A second, independent test uses seed 000's ball: ‖e_m‖ > ball_factor · κσ.
+
+use super::params::{DiagnosisParams, TIME_EPS_S};
+use mavftc_sitl::{Mat3, Vec3};
+
+/// Seed 000's ultimate bound on the observer error: `r0 = κ σ`, `κ = 2 λmax(P) / λmin(Qₗ)`
+/// (rad/s for σ in rad/s²·s… as in the paper: ‖e_m‖ ≤ r0).
+pub fn ball_radius(p: &Mat3, q_l: &Mat3, sigma_rad_s2: f64) -> f64 {
+    let ep = p.symmetric_eigenvalues();
+    let eq = q_l.symmetric_eigenvalues();
+    let lmax = ep.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let lmin = eq.iter().cloned().fold(f64::INFINITY, f64::min);
+    if lmin > 0.0 {
+        2.0 * lmax / lmin * sigma_rad_s2
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// Distance from `f` to `{a g + c h : |a| ≤ ra, |c| ≤ rb}` (exact).
+pub fn box_distance(f: &Vec3, g: &Vec3, h: &Vec3, ra: f64, rb: f64) -> f64 {
+    let gg = g.dot(g);
+    let hh = h.dot(h);
+    let gh = g.dot(h);
+    let fg = f.dot(g);
+    let fh = f.dot(h);
+    let dist = |a: f64, c: f64| (f - g * a - h * c).norm();
+    // Interior (unconstrained) solution, when the 2×2 normal equations are regular.
+    let det = gg * hh - gh * gh;
+    if det > 1e-12 * (gg * hh).max(1e-300) {
+        let a = (fg * hh - fh * gh) / det;
+        let c = (fh * gg - fg * gh) / det;
+        if a.abs() <= ra && c.abs() <= rb {
+            return dist(a, c);
+        }
+    }
+    let mut best = f64::INFINITY;
+    for a in [-ra, ra] {
+        let c = if hh > 0.0 {
+            ((fh - a * gh) / hh).clamp(-rb, rb)
+        } else {
+            0.0
+        };
+        best = best.min(dist(a, c));
+    }
+    for c in [-rb, rb] {
+        let a = if gg > 0.0 {
+            ((fg - c * gh) / gg).clamp(-ra, ra)
+        } else {
+            0.0
+        };
+        best = best.min(dist(a, c));
+    }
+    best
+}
+
+/// One step's detection result.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ResidualOut {
+    /// Distance of f̂ from what model error can explain (rad/s²).
+    pub residual_rad_s2: f64,
+    /// ‖f̂_lp‖ (rad/s²).
+    pub f_norm_rad_s2: f64,
+    /// Adaptive threshold on ‖f̂_lp‖ (rad/s²).
+    pub threshold_rad_s2: f64,
+    /// Above the threshold at this step (before debounce), either test.
+    pub above: bool,
+    /// Debounced decision.
+    pub detected: bool,
+    /// How long the current excursion has lasted (s).
+    pub above_for_s: f64,
+}
+
+/// Debounced residual test. No allocation.
+#[derive(Debug, Clone)]
+pub struct ResidualDetector {
+    rho_a: f64,
+    rho_b: f64,
+    floor_rad_s2: f64,
+    ball_rad_s: f64,
+    hold_s: f64,
+    clear_s: f64,
+    exit_ratio: f64,
+    above_s: f64,
+    below_s: f64,
+    detected: bool,
+}
+
+impl ResidualDetector {
+    /// `ball_rad_s` is the ‖e_m‖ limit (ball_factor · r0; ∞ disables it).
+    pub fn new(p: &DiagnosisParams, ball_rad_s: f64) -> Self {
+        Self {
+            rho_a: p.rel_error_a,
+            rho_b: p.rel_error_b,
+            floor_rad_s2: p.sigma_rad_s2 + p.margin_rad_s2,
+            ball_rad_s: if p.ball_factor > 0.0 {
+                ball_rad_s
+            } else {
+                f64::INFINITY
+            },
+            hold_s: p.hold_s,
+            clear_s: p.clear_s,
+            exit_ratio: p.exit_ratio,
+            above_s: 0.0,
+            below_s: 0.0,
+            detected: false,
+        }
+    }
+
+    pub fn reset(&mut self) {
+        self.above_s = 0.0;
+        self.below_s = 0.0;
+        self.detected = false;
+    }
+
+    /// σ + margin (rad/s²).
+    pub fn floor_rad_s2(&self) -> f64 {
+        self.floor_rad_s2
+    }
+
+    /// One step: `f` = low-passed f̂, `ay` = low-passed A(y) y, `bu` = low-passed B u (rad/s²),
+    /// `e_m` the observer error (rad/s).
+    pub fn step(&mut self, f: &Vec3, ay: &Vec3, bu: &Vec3, e_m: &Vec3, dt_s: f64) -> ResidualOut {
+        let res = box_distance(f, ay, bu, self.rho_a, self.rho_b);
+        let fnorm = f.norm();
+        let ball_ratio = e_m.norm() / self.ball_rad_s;
+        let ratio = (res / self.floor_rad_s2).max(ball_ratio);
+        let above = ratio > 1.0;
+        if above {
+            self.above_s += dt_s;
+        } else {
+            self.above_s = 0.0;
+        }
+        if !self.detected && above && self.above_s >= self.hold_s - TIME_EPS_S {
+            self.detected = true;
+            self.below_s = 0.0;
+        } else if self.detected {
+            if ratio < self.exit_ratio {
+                self.below_s += dt_s;
+                if self.below_s >= self.clear_s - TIME_EPS_S {
+                    self.detected = false;
+                }
+            } else {
+                self.below_s = 0.0;
+            }
+        }
+        ResidualOut {
+            residual_rad_s2: res,
+            f_norm_rad_s2: fnorm,
+            threshold_rad_s2: fnorm - res + self.floor_rad_s2,
+            above,
+            detected: self.detected,
+            above_for_s: self.above_s,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn box_distance_is_exact() {
+        let g = Vec3::new(1.0, 0.0, 0.0);
+        let h = Vec3::new(0.0, 1.0, 0.0);
+        // Inside the box: only the z component is left.
+        assert!((box_distance(&Vec3::new(0.1, -0.1, 0.3), &g, &h, 0.2, 0.2) - 0.3).abs() < 1e-12);
+        // Outside in x by 0.3.
+        assert!((box_distance(&Vec3::new(0.5, 0.0, 0.0), &g, &h, 0.2, 0.2) - 0.3).abs() < 1e-12);
+        // Brute force on a skewed pair.
+        let g = Vec3::new(1.0, 0.4, -0.2);
+        let h = Vec3::new(0.3, 1.0, 0.5);
+        let f = Vec3::new(0.9, -0.4, 0.7);
+        let mut brute = f64::INFINITY;
+        for i in 0..=400 {
+            for j in 0..=400 {
+                let a = -0.3 + 0.6 * i as f64 / 400.0;
+                let c = -0.3 + 0.6 * j as f64 / 400.0;
+                brute = brute.min((f - g * a - h * c).norm());
+            }
+        }
+        let d = box_distance(&f, &g, &h, 0.3, 0.3);
+        assert!(d <= brute + 1e-12 && brute - d < 2e-3, "{d} vs {brute}");
+        // Never looser than the triangle bound.
+        assert!(d >= f.norm() - 0.3 * g.norm() - 0.3 * h.norm() - 1e-12);
+    }
+
+    #[test]
+    fn ball_radius_of_the_paper() {
+        use crate::config::RbfParams;
+        let p = RbfParams::default();
+        let r0 = ball_radius(&p.p_matrix(), &p.q_lyapunov(), 0.5);
+        assert!(r0 > 0.5 && r0 < 5.0, "{r0}");
+    }
+
+    #[test]
+    fn debounce_and_hysteresis() {
+        let p = DiagnosisParams {
+            sigma_rad_s2: 0.2,
+            margin_rad_s2: 0.1,
+            hold_s: 0.04,
+            clear_s: 0.1,
+            exit_ratio: 0.8,
+            ..Default::default()
+        };
+        let mut d = ResidualDetector::new(&p, f64::INFINITY);
+        let z = Vec3::zeros();
+        let big = Vec3::new(0.5, 0.0, 0.0);
+        let dt = 0.01;
+        // A 30 ms spike does not detect.
+        for _ in 0..3 {
+            assert!(!d.step(&big, &z, &z, &z, dt).detected);
+        }
+        d.step(&z, &z, &z, &z, dt);
+        // 40 ms above detects on the 4th step.
+        let mut when = None;
+        for k in 0..10 {
+            if d.step(&big, &z, &z, &z, dt).detected && when.is_none() {
+                when = Some(k);
+            }
+        }
+        assert_eq!(when, Some(3));
+        // Between exit_ratio·thr and thr: stays detected.
+        for _ in 0..50 {
+            assert!(d.step(&Vec3::new(0.27, 0.0, 0.0), &z, &z, &z, dt).detected);
+        }
+        // Below: clears after clear_s.
+        let mut cleared = None;
+        for k in 0..20 {
+            if !d.step(&Vec3::new(0.1, 0.0, 0.0), &z, &z, &z, dt).detected && cleared.is_none() {
+                cleared = Some(k);
+            }
+        }
+        assert_eq!(cleared, Some(9));
+    }
+
+    #[test]
+    fn model_error_is_not_a_fault() {
+        let p = DiagnosisParams::default();
+        let mut d = ResidualDetector::new(&p, f64::INFINITY);
+        let ay = Vec3::new(-3.0, 0.5, 0.1);
+        let bu = Vec3::new(2.0, -1.0, 0.3);
+        // 20 % error on both terms plus a disturbance at the bound.
+        let f = ay * 0.2 - bu * 0.2 + Vec3::new(0.0, 0.0, 0.2);
+        for _ in 0..100 {
+            assert!(!d.step(&f, &ay, &bu, &Vec3::zeros(), 0.01).above);
+        }
+        let f2 = f + Vec3::new(0.0, 0.0, 0.5);
+        let o = d.step(&f2, &ay, &bu, &Vec3::zeros(), 0.01);
+        assert!(o.above && o.f_norm_rad_s2 > o.threshold_rad_s2);
+    }
+}

@@ -1,0 +1,347 @@
+//! The async edge loops: read bytes → frames → domain messages → a sans-IO core → frames
+//! out. One task, `tokio::select!` over the link, a 100 Hz tick and the shutdown signal.
+//!
+//! Input: an [`Address`]; output: a [`RunSummary`] (messages in/out, bad frames, counters,
+//! events). Clocks are read here (tokio's monotonic `Instant`) and passed in as `now_s`.
+
+use super::companion::{Companion, Counters, Event, OutputMode};
+use super::dialect::MavMessage;
+use super::frame::{encode, FrameParser, FrameStats};
+use super::mapping;
+use super::transport::{Address, Link};
+use crate::config::Config;
+use mavftc_sitl::Airframe;
+use mavlink_core::MavHeader;
+use std::future::Future;
+use std::sync::atomic::{AtomicU64, AtomicU8, Ordering};
+use std::sync::Arc;
+
+/// Live values for a status line, shared with the caller.
+#[derive(Debug, Default)]
+pub struct Live {
+    /// SITL simulation time (µs).
+    pub sim_us: AtomicU64,
+    /// SITL mode (0 AUTO, 1 OFFBOARD).
+    pub sitl_mode: AtomicU8,
+    /// Companion supervisor state.
+    pub state: AtomicU8,
+    /// Companion fault estimate norm (mrad/s²).
+    pub fault_mrad_s2: AtomicU64,
+}
+use tokio::time::{Duration, Instant};
+
+/// What a run did.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct RunSummary {
+    pub messages_in: u64,
+    pub messages_out: u64,
+    pub frames: FrameStats,
+    pub counters: Counters,
+    pub send_errors: u64,
+    pub unsent_no_peer_bytes: u64,
+    pub autopilot: Option<String>,
+    pub final_state: String,
+    #[serde(skip)]
+    pub events: Vec<Event>,
+}
+
+impl RunSummary {
+    pub fn print(&self) {
+        eprintln!("mavftc run summary:");
+        eprintln!(
+            "  autopilot: {}",
+            self.autopilot.as_deref().unwrap_or("none found")
+        );
+        eprintln!(
+            "  messages in {} / out {}; send errors {}",
+            self.messages_in, self.messages_out, self.send_errors
+        );
+        let f = &self.frames;
+        eprintln!("  bad input: CRC {} | unknown id {} | malformed {} | skipped bytes {} | rejected values {} | wrong source {}", f.crc_errors, f.unknown_ids, f.malformed, f.bytes_skipped, self.counters.rejected_values, self.counters.wrong_target);
+        let c = &self.counters;
+        eprintln!("  gyro samples {} (duplicates {}, out of order {}, gap resets {}, superseded source {})", c.gyro_samples, c.duplicates, c.out_of_order, c.gap_resets, c.superseded_source);
+        eprintln!("  setpoints sent {}; reports {}; STATUSTEXT {}; telemetry losses {}; faults declared {}", c.setpoints_sent, c.status_sent, c.statustext_sent, c.telemetry_losses, c.faults_declared);
+        eprintln!(
+            "  stream requests accepted {} refused {}",
+            c.interval_acks_accepted, c.interval_acks_refused
+        );
+        eprintln!("  final supervisor state: {}", self.final_state);
+        for e in &self.events {
+            eprintln!("  [{:8.3} s] {}", e.t_s, e.text);
+        }
+    }
+}
+
+/// Frames out with our header and a running sequence number.
+pub struct Sender {
+    seq: u8,
+    buf: Vec<u8>,
+    pub sent: u64,
+    pub errors: u64,
+}
+
+impl Default for Sender {
+    fn default() -> Self {
+        Self {
+            seq: 0,
+            buf: Vec::with_capacity(2048),
+            sent: 0,
+            errors: 0,
+        }
+    }
+}
+
+impl Sender {
+    pub async fn flush(&mut self, link: &mut Link, ids: (u8, u8), msgs: &mut Vec<MavMessage>) {
+        for m in msgs.drain(..) {
+            self.buf.clear();
+            encode(
+                MavHeader {
+                    system_id: ids.0 as u32,
+                    component_id: ids.1,
+                    sequence: self.seq,
+                },
+                &m,
+                &mut self.buf,
+            );
+            self.seq = self.seq.wrapping_add(1);
+            match link.send(&self.buf).await {
+                Ok(()) => self.sent += 1,
+                Err(e) => {
+                    self.errors += 1;
+                    tracing::debug!("send failed: {e}");
+                }
+            }
+        }
+    }
+}
+
+/// Run the companion until `shutdown` completes.
+pub async fn run_companion(
+    addr: &Address,
+    airframe: Airframe,
+    cfg: &Config,
+    mode: OutputMode,
+    live: Option<Arc<Live>>,
+    shutdown: impl Future<Output = ()>,
+) -> anyhow::Result<RunSummary> {
+    let mut link = Link::open(addr)
+        .await
+        .map_err(|e| anyhow::anyhow!("opening {addr:?}: {e}"))?;
+    let mut comp = Companion::new(airframe, cfg, mode)?;
+    let mut parser = FrameParser::new();
+    let mut out = Vec::with_capacity(64);
+    let mut sender = Sender::default();
+    let mut buf = vec![0u8; 65536];
+    let mut messages_in = 0u64;
+    let t0 = Instant::now();
+    let mut tick = tokio::time::interval(Duration::from_millis(10));
+    tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    tokio::pin!(shutdown);
+    loop {
+        tokio::select! {
+            r = link.recv(&mut buf) => {
+                let n = match r {
+                    Ok(n) => n,
+                    Err(e) => {
+                        tracing::warn!("receive error: {e}");
+                        tokio::time::sleep(Duration::from_millis(10)).await;
+                        continue;
+                    }
+                };
+                let now = t0.elapsed().as_secs_f64();
+                parser.push(&buf[..n]);
+                while let Some((h, msg, _)) = parser.next_frame() {
+                    messages_in += 1;
+                    let sys = h.system_id as u8;
+                    match mapping::decode(&msg) {
+                        Ok(inb) => {
+                            // ATTITUDE carries rates too: feed them as a (lower-grade) gyro sample.
+                            comp.on_message(now, sys, h.component_id, &inb, &mut out);
+                            if let Some(r) = mapping::attitude_rates(&msg) {
+                                match r {
+                                    Ok((t, rates)) => comp.on_message(now, sys, h.component_id, &mapping::Inbound::Gyro { time_us: t, rates_rad_s: rates, source: mapping::GyroSource::Attitude }, &mut out),
+                                    Err(e) => { tracing::debug!("rejected: {e}"); comp.on_rejected(); }
+                                }
+                            }
+                        }
+                        Err(e) => {
+                            tracing::debug!("rejected: {e}");
+                            comp.on_rejected();
+                        }
+                    }
+                }
+                let ids = comp.header_ids();
+                sender.flush(&mut link, ids, &mut out).await;
+            }
+            _ = tick.tick() => {
+                comp.on_tick(t0.elapsed().as_secs_f64(), &mut out);
+                if let Some(l) = &live {
+                    l.state.store(comp.supervisor_state() as u8, Ordering::Relaxed);
+                    l.fault_mrad_s2.store((comp.fault_estimate().norm() * 1e3) as u64, Ordering::Relaxed);
+                }
+                let ids = comp.header_ids();
+                sender.flush(&mut link, ids, &mut out).await;
+            }
+            _ = &mut shutdown => break,
+        }
+    }
+    Ok(RunSummary {
+        messages_in,
+        messages_out: sender.sent,
+        frames: parser.stats,
+        counters: comp.counters,
+        send_errors: sender.errors,
+        unsent_no_peer_bytes: link.unsent_no_peer,
+        autopilot: comp
+            .autopilot()
+            .map(|(s, c, k)| format!("{k:?} sys {s} comp {c}")),
+        final_state: format!("{:?}", comp.supervisor_state()),
+        events: std::mem::take(&mut comp.events),
+    })
+}
+
+use super::sitl_face::{SitlAutopilot, SitlOptions, PHYSICS_DT_S};
+
+/// How the SITL's simulation time relates to wall time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Pace {
+    /// Simulation time = wall time × speedup.
+    RealTime { speedup: f64 },
+    /// As fast as possible; in OFFBOARD, after each IMU sample wait (at most
+    /// `LOCKSTEP_TIMEOUT`) for the companion's setpoint, so runs are deterministic.
+    Lockstep,
+}
+
+/// Longest wall-clock wait for a companion setpoint in lockstep.
+pub const LOCKSTEP_TIMEOUT: Duration = Duration::from_millis(200);
+
+/// What a SITL run did.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct SitlSummary {
+    pub sim_time_s: f64,
+    pub wall_time_s: f64,
+    pub messages_in: u64,
+    pub messages_out: u64,
+    pub frames: FrameStats,
+    pub rejected_values: u64,
+    pub setpoints_received: u64,
+    pub lockstep_timeouts: u64,
+    /// Body-rate tracking RMSE against the scripted reference after t = 2 s (rad/s).
+    pub track_rmse_rad_s: [f64; 3],
+}
+
+/// Run the SITL autopilot on `addr` until `duration_s` of simulation time (or shutdown).
+pub async fn run_sitl(
+    addr: &Address,
+    af: Airframe,
+    opts: SitlOptions,
+    pace: Pace,
+    duration_s: Option<f64>,
+    live: Option<Arc<Live>>,
+    shutdown: impl Future<Output = ()>,
+) -> anyhow::Result<(SitlSummary, SitlAutopilot)> {
+    let mut link = Link::open(addr)
+        .await
+        .map_err(|e| anyhow::anyhow!("opening {addr:?}: {e}"))?;
+    let mut ap = SitlAutopilot::new(af, opts);
+    let mut parser = FrameParser::new();
+    let mut out: Vec<MavMessage> = Vec::with_capacity(64);
+    let mut sender = Sender::default();
+    let mut buf = vec![0u8; 65536];
+    let mut messages_in = 0u64;
+    let mut rejected = 0u64;
+    let mut timeouts = 0u64;
+    let t0 = Instant::now();
+    let ids = (1u8, 1u8);
+    tokio::pin!(shutdown);
+    let end = duration_s.unwrap_or(f64::INFINITY);
+    'outer: loop {
+        if ap.t_s() >= end {
+            break;
+        }
+        // Decide how far to run the physics before looking at the link again.
+        let (target_t, wait) = match pace {
+            Pace::RealTime { speedup } => (
+                t0.elapsed().as_secs_f64() * speedup,
+                Some(Duration::from_millis(1)),
+            ),
+            Pace::Lockstep => {
+                if ap.lockstep_waiting {
+                    (ap.t_s(), Some(LOCKSTEP_TIMEOUT))
+                } else {
+                    (ap.t_s() + 0.02, None)
+                }
+            }
+        };
+        while ap.t_s() + 0.5 * PHYSICS_DT_S < target_t.min(end) && !ap.lockstep_waiting {
+            ap.step(&mut out);
+            let imu = ap.streams_due(&mut out);
+            if imu && pace == Pace::Lockstep && ap.mode() == super::sitl_face::SitlMode::Offboard {
+                ap.lockstep_waiting = true;
+            }
+        }
+        sender.flush(&mut link, ids, &mut out).await;
+        if let Some(l) = &live {
+            l.sim_us.store((ap.t_s() * 1e6) as u64, Ordering::Relaxed);
+            l.sitl_mode.store(ap.mode() as u8, Ordering::Relaxed);
+        }
+        // Read what is there (non-blocking in lockstep free-run; bounded wait otherwise).
+        let deadline = wait.map(|w| Instant::now() + w);
+        loop {
+            let recv = async {
+                match deadline {
+                    Some(d) => tokio::time::timeout_at(d, link.recv(&mut buf)).await.ok(),
+                    None => tokio::time::timeout(Duration::from_micros(0), link.recv(&mut buf))
+                        .await
+                        .ok(),
+                }
+            };
+            let r = tokio::select! {
+                r = recv => r,
+                _ = &mut shutdown => break 'outer,
+            };
+            let Some(r) = r else {
+                if ap.lockstep_waiting {
+                    timeouts += 1;
+                    ap.lockstep_waiting = false;
+                }
+                break;
+            };
+            let Ok(n) = r else { break };
+            parser.push(&buf[..n]);
+            while let Some((_, msg, _)) = parser.next_frame() {
+                messages_in += 1;
+                match mapping::decode(&msg) {
+                    Ok(m) => ap.on_message(&m, &mut out),
+                    Err(e) => {
+                        tracing::debug!("SITL rejected: {e}");
+                        rejected += 1;
+                    }
+                }
+            }
+            sender.flush(&mut link, ids, &mut out).await;
+            if pace == Pace::Lockstep && !ap.lockstep_waiting {
+                break;
+            }
+            if matches!(pace, Pace::RealTime { .. }) {
+                break;
+            }
+        }
+    }
+    let rm = ap.track.rmse();
+    Ok((
+        SitlSummary {
+            sim_time_s: ap.t_s(),
+            wall_time_s: t0.elapsed().as_secs_f64(),
+            messages_in,
+            messages_out: sender.sent,
+            frames: parser.stats,
+            rejected_values: rejected,
+            setpoints_received: ap.setpoints_received,
+            lockstep_timeouts: timeouts,
+            track_rmse_rad_s: [rm[0], rm[1], rm[2]],
+        },
+        ap,
+    ))
+}

@@ -1,0 +1,248 @@
+//! Transports behind one type, chosen by an address string:
+//!
+//! | address | meaning |
+//! |---|---|
+//! | `udpin:HOST:PORT` | bind and listen; sends go to every peer heard from (at most 16) |
+//! | `udpout:HOST:PORT` | send to HOST:PORT from an ephemeral port; receive its replies |
+//! | `tcpin:HOST:PORT` | listen and serve one client at a time (a new client replaces it) |
+//! | `tcpout:HOST:PORT` | connect to a TCP server |
+//! | `serial:PATH:BAUD` | serial port (tokio-serial), e.g. `serial:/dev/ttyACM0:921600` |
+//!
+//! Bytes in, bytes out; framing is [`super::frame`]'s job.
+
+use std::io;
+use std::net::SocketAddr;
+use tokio::io::{AsyncReadExt, AsyncWriteExt};
+use tokio::net::{TcpListener, TcpStream, UdpSocket};
+
+/// A parsed address.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Address {
+    UdpIn(String),
+    UdpOut(String),
+    TcpIn(String),
+    TcpOut(String),
+    Serial { path: String, baud: u32 },
+}
+
+/// Why an address was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum AddressError {
+    #[error("address `{0}`: expected udpin:HOST:PORT, udpout:HOST:PORT, tcpin:HOST:PORT, tcpout:HOST:PORT or serial:PATH:BAUD")]
+    Syntax(String),
+    #[error("address `{0}`: bad port or baud rate")]
+    Number(String),
+}
+
+impl std::str::FromStr for Address {
+    type Err = AddressError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let (scheme, rest) = s
+            .split_once(':')
+            .ok_or_else(|| AddressError::Syntax(s.into()))?;
+        let host_port = |rest: &str| -> Result<String, AddressError> {
+            let (h, p) = rest
+                .rsplit_once(':')
+                .ok_or_else(|| AddressError::Syntax(s.into()))?;
+            if h.is_empty() {
+                return Err(AddressError::Syntax(s.into()));
+            }
+            p.parse::<u16>()
+                .map_err(|_| AddressError::Number(s.into()))?;
+            Ok(rest.to_string())
+        };
+        Ok(match scheme {
+            "udpin" => Address::UdpIn(host_port(rest)?),
+            "udpout" => Address::UdpOut(host_port(rest)?),
+            "tcpin" => Address::TcpIn(host_port(rest)?),
+            "tcpout" => Address::TcpOut(host_port(rest)?),
+            "serial" => {
+                let (path, baud) = rest
+                    .rsplit_once(':')
+                    .ok_or_else(|| AddressError::Syntax(s.into()))?;
+                let baud = baud
+                    .parse::<u32>()
+                    .map_err(|_| AddressError::Number(s.into()))?;
+                if path.is_empty() || baud == 0 {
+                    return Err(AddressError::Syntax(s.into()));
+                }
+                Address::Serial {
+                    path: path.to_string(),
+                    baud,
+                }
+            }
+            _ => return Err(AddressError::Syntax(s.into())),
+        })
+    }
+}
+
+enum Kind {
+    Udp {
+        sock: UdpSocket,
+        peers: Vec<SocketAddr>,
+        fixed: bool,
+    },
+    TcpIn {
+        listener: TcpListener,
+        stream: Option<TcpStream>,
+    },
+    TcpOut {
+        stream: TcpStream,
+    },
+    Serial {
+        port: tokio_serial::SerialStream,
+    },
+}
+
+/// An open connection.
+pub struct Link {
+    kind: Kind,
+    /// Bytes that could not be sent because no peer is known yet (udpin/tcpin).
+    pub unsent_no_peer: u64,
+}
+
+impl Link {
+    /// Open the address (binds, listens or connects; a `tcpin` link accepts lazily).
+    pub async fn open(addr: &Address) -> io::Result<Self> {
+        let kind = match addr {
+            Address::UdpIn(a) => Kind::Udp {
+                sock: UdpSocket::bind(a).await?,
+                peers: Vec::new(),
+                fixed: false,
+            },
+            Address::UdpOut(a) => {
+                let target: SocketAddr =
+                    tokio::net::lookup_host(a).await?.next().ok_or_else(|| {
+                        io::Error::new(io::ErrorKind::NotFound, format!("cannot resolve {a}"))
+                    })?;
+                let bind = if target.is_ipv4() {
+                    "0.0.0.0:0"
+                } else {
+                    "[::]:0"
+                };
+                Kind::Udp {
+                    sock: UdpSocket::bind(bind).await?,
+                    peers: vec![target],
+                    fixed: true,
+                }
+            }
+            Address::TcpIn(a) => Kind::TcpIn {
+                listener: TcpListener::bind(a).await?,
+                stream: None,
+            },
+            Address::TcpOut(a) => {
+                let stream = TcpStream::connect(a).await?;
+                stream.set_nodelay(true)?;
+                Kind::TcpOut { stream }
+            }
+            Address::Serial { path, baud } => {
+                let port = tokio_serial::SerialStream::open(&tokio_serial::new(path, *baud))
+                    .map_err(|e| io::Error::other(format!("{path}: {e}")))?;
+                Kind::Serial { port }
+            }
+        };
+        Ok(Self {
+            kind,
+            unsent_no_peer: 0,
+        })
+    }
+
+    /// Local socket address (UDP/TCP), for tests that bind port 0.
+    pub fn local_addr(&self) -> Option<SocketAddr> {
+        match &self.kind {
+            Kind::Udp { sock, .. } => sock.local_addr().ok(),
+            Kind::TcpIn { listener, .. } => listener.local_addr().ok(),
+            Kind::TcpOut { stream } => stream.local_addr().ok(),
+            Kind::Serial { .. } => None,
+        }
+    }
+
+    /// Receive some bytes (cancel-safe). Returns 0 only when a TCP peer closed; a
+    /// `tcpin` link then waits for the next client on the following call.
+    pub async fn recv(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        match &mut self.kind {
+            Kind::Udp { sock, peers, fixed } => loop {
+                let (n, from) = sock.recv_from(buf).await?;
+                if *fixed {
+                    // udpout: accept only the target.
+                    if !peers.contains(&from) {
+                        continue;
+                    }
+                } else if !peers.contains(&from) {
+                    if peers.len() >= 16 {
+                        peers.remove(0);
+                    }
+                    peers.push(from);
+                }
+                return Ok(n);
+            },
+            Kind::TcpIn { listener, stream } => loop {
+                match stream {
+                    Some(s) => {
+                        let n = s.read(buf).await?;
+                        if n == 0 {
+                            *stream = None;
+                            return Ok(0);
+                        }
+                        return Ok(n);
+                    }
+                    None => {
+                        let (s, _) = listener.accept().await?;
+                        s.set_nodelay(true)?;
+                        *stream = Some(s);
+                    }
+                }
+            },
+            Kind::TcpOut { stream } => stream.read(buf).await,
+            Kind::Serial { port } => port.read(buf).await,
+        }
+    }
+
+    /// Send bytes to the peer. With no peer yet (udpin/tcpin before anyone spoke) the bytes
+    /// are dropped and counted in `unsent_no_peer`.
+    pub async fn send(&mut self, bytes: &[u8]) -> io::Result<()> {
+        match &mut self.kind {
+            Kind::Udp { sock, peers, .. } => {
+                if peers.is_empty() {
+                    self.unsent_no_peer += bytes.len() as u64;
+                }
+                for p in peers.iter() {
+                    sock.send_to(bytes, *p).await?;
+                }
+                Ok(())
+            }
+            Kind::TcpIn { stream, .. } => match stream {
+                Some(s) => s.write_all(bytes).await,
+                None => {
+                    self.unsent_no_peer += bytes.len() as u64;
+                    Ok(())
+                }
+            },
+            Kind::TcpOut { stream } => stream.write_all(bytes).await,
+            Kind::Serial { port } => port.write_all(bytes).await,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_addresses() {
+        assert_eq!(
+            "udpin:0.0.0.0:14550".parse::<Address>().unwrap(),
+            Address::UdpIn("0.0.0.0:14550".into())
+        );
+        assert_eq!(
+            "serial:/dev/ttyUSB0:57600".parse::<Address>().unwrap(),
+            Address::Serial {
+                path: "/dev/ttyUSB0".into(),
+                baud: 57600
+            }
+        );
+        assert!("udp:1.2.3.4:5".parse::<Address>().is_err());
+        assert!("tcpout:localhost:notaport".parse::<Address>().is_err());
+        assert!("serial:/dev/x".parse::<Address>().is_err());
+    }
+}
