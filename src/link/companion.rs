@@ -58,6 +58,7 @@ pub enum OutputMode {
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
 pub struct Counters {
     pub gyro_samples: u64,
+    pub before_heartbeat: u64,
     pub duplicates: u64,
     pub out_of_order: u64,
     pub gap_resets: u64,
@@ -107,6 +108,9 @@ pub struct Companion {
     loop_model: ControlModel,
     pub counters: Counters,
     pub events: Vec<Event>,
+    /// The airframe's actuator model, fed with the commanded deflections, so the observer
+    /// sees the lagged, rate-limited surface positions rather than the commands.
+    actuators: mavftc_sitl::actuator::ActuatorBank,
     autopilot: Option<(u8, u8, AutopilotKind)>,
     own_ids: (u8, u8),
     streams: Vec<StreamRequest>,
@@ -132,6 +136,8 @@ pub struct Companion {
     boot_s: f64,
     prev_detected: bool,
     engage_sent: bool,
+    /// Diagnosis starts at this sample time (µs) after a start or reset.
+    warm_until_us: Option<u64>,
 }
 
 impl Companion {
@@ -139,6 +145,10 @@ impl Companion {
         let model = ControlModel::from_airframe(&airframe);
         let loop_model = ControlModel::rate_loop(cfg.companion.rate_loop_tau_s);
         let limits: Vec<f64> = airframe.surfaces.iter().map(|s| s.limit_rad).collect();
+        let actuators = mavftc_sitl::actuator::ActuatorBank::new(
+            &airframe,
+            mavftc_sitl::actuator::ActuatorModel::Real,
+        );
         let diagnoser = Seed000Diagnoser::new(model, &limits, &cfg.diagnosis, &cfg.observer)?;
         Ok(Self {
             p: cfg.companion,
@@ -152,6 +162,7 @@ impl Companion {
             airframe,
             counters: Counters::default(),
             events: Vec::new(),
+            actuators,
             autopilot: None,
             own_ids: (cfg.companion.system_id, cfg.companion.component_id),
             streams: [
@@ -190,6 +201,7 @@ impl Companion {
             boot_s: f64::NAN,
             prev_detected: false,
             engage_sent: false,
+            warm_until_us: None,
         })
     }
 
@@ -348,6 +360,7 @@ impl Companion {
     }
 
     fn reset_estimators(&mut self) {
+        self.warm_until_us = None;
         self.surface_obs.reset();
         self.loop_obs.reset();
         self.loop_ctrl.reset();
@@ -362,6 +375,11 @@ impl Companion {
         source: GyroSource,
         out: &mut Vec<MavMessage>,
     ) {
+        if self.autopilot.is_none() {
+            // Wait for the autopilot's heartbeat before trusting any telemetry.
+            self.counters.before_heartbeat += 1;
+            return;
+        }
         // Prefer the best source seen within the last second.
         match self.best_source {
             Some((best, seen)) if source > best && now_s - seen < 1.0 => {
@@ -412,7 +430,13 @@ impl Companion {
         self.y = y;
         self.t_us = time_us;
         // 2. Surface observer + diagnosis (needs surface positions).
-        if let Some((_, u)) = self.servo {
+        if let Some((_, u_cmd)) = self.servo {
+            let u = if dt > 0.0 {
+                self.actuators.step(&u_cmd, dt)
+            } else {
+                self.actuators.set_positions(&u_cmd);
+                u_cmd
+            };
             let est = self.surface_obs.step(
                 &Sample {
                     t_s: time_us as f64 * 1e-6,
@@ -422,6 +446,9 @@ impl Companion {
                 dt,
             );
             self.est = est;
+            let warm = *self
+                .warm_until_us
+                .get_or_insert(time_us + (self.p.warmup_s * 1e6) as u64);
             let input = DiagnosisInput {
                 t_s: time_us as f64 * 1e-6,
                 estimate: &est,
@@ -429,7 +456,9 @@ impl Companion {
                 surfaces_rad: u,
                 attitude_rad: self.attitude.map(|a| a.1),
             };
-            self.diag = self.diagnoser.step(&input, dt);
+            if time_us >= warm {
+                self.diag = self.diagnoser.step(&input, dt);
+            }
             let shortfall = 0.0;
             if let Some(tr) = self
                 .supervisor
@@ -756,5 +785,122 @@ pub fn describe(af: &Airframe, element: Option<Element>, class: Option<String>) 
     match class {
         Some(c) => format!("{c} {el}"),
         None => el,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn comp(mode: OutputMode) -> Companion {
+        Companion::new(Airframe::cao2019(), &Config::default(), mode).unwrap()
+    }
+
+    fn hb(c: &mut Companion, out: &mut Vec<MavMessage>) {
+        c.on_message(
+            0.0,
+            1,
+            1,
+            &Inbound::Heartbeat {
+                autopilot: AutopilotKind::MavftcSitl,
+                is_vehicle: true,
+                custom_mode: SITL_MARKER,
+            },
+            out,
+        );
+    }
+
+    const SITL_MARKER: u32 = mapping::SITL_MODE_MARKER;
+
+    fn gyro(c: &mut Companion, now: f64, t_us: u64, out: &mut Vec<MavMessage>) {
+        c.on_message(
+            now,
+            1,
+            1,
+            &Inbound::Gyro {
+                time_us: t_us,
+                rates_rad_s: Vec3::new(0.01, 0.0, 0.0),
+                source: GyroSource::HighresImu,
+            },
+            out,
+        );
+    }
+
+    #[test]
+    fn waits_for_heartbeat_then_counts_duplicates_reordering_and_gaps() {
+        let mut c = comp(OutputMode::Monitor);
+        let mut out = Vec::new();
+        gyro(&mut c, 0.0, 1000, &mut out);
+        assert_eq!(c.counters.before_heartbeat, 1);
+        hb(&mut c, &mut out);
+        c.on_message(
+            0.0,
+            1,
+            1,
+            &Inbound::Servo {
+                time_us: 0,
+                pwm_us: [1500; 16],
+            },
+            &mut out,
+        );
+        gyro(&mut c, 0.01, 10_000, &mut out);
+        gyro(&mut c, 0.02, 14_000, &mut out);
+        gyro(&mut c, 0.02, 14_000, &mut out); // duplicate
+        gyro(&mut c, 0.03, 12_000, &mut out); // older
+        gyro(&mut c, 0.04, 18_000, &mut out);
+        gyro(&mut c, 0.5, 418_000, &mut out); // 400 ms gap > 100 ms
+        assert_eq!(c.counters.gyro_samples, 4);
+        assert_eq!(c.counters.duplicates, 1);
+        assert_eq!(c.counters.out_of_order, 1);
+        assert_eq!(c.counters.gap_resets, 1);
+    }
+
+    #[test]
+    fn only_the_autopilots_telemetry_is_used() {
+        let mut c = comp(OutputMode::Monitor);
+        let mut out = Vec::new();
+        hb(&mut c, &mut out);
+        c.on_message(
+            0.0,
+            7,
+            1,
+            &Inbound::Gyro {
+                time_us: 5,
+                rates_rad_s: Vec3::zeros(),
+                source: GyroSource::HighresImu,
+            },
+            &mut out,
+        );
+        assert_eq!(c.counters.wrong_target, 1);
+        assert_eq!(c.counters.gyro_samples, 0);
+    }
+
+    #[test]
+    fn monitor_never_commands_and_rates_stops_on_stale_data() {
+        let mut out = Vec::new();
+        let mut m = comp(OutputMode::Monitor);
+        hb(&mut m, &mut out);
+        for k in 0..100u64 {
+            gyro(&mut m, k as f64 * 0.004, 1000 + k * 4000, &mut out);
+            m.on_tick(k as f64 * 0.004, &mut out);
+        }
+        assert!(!out.iter().any(|x| matches!(x, MavMessage::SET_ATTITUDE_TARGET(_) | MavMessage::COMMAND_LONG(_) if !matches!(x, MavMessage::COMMAND_LONG(c) if c.command as u32 == ids::CMD_SET_MESSAGE_INTERVAL))));
+        assert_eq!(m.counters.setpoints_sent, 0);
+
+        let mut r = comp(OutputMode::Rates);
+        out.clear();
+        hb(&mut r, &mut out);
+        for k in 0..50u64 {
+            gyro(&mut r, k as f64 * 0.004, 1000 + k * 4000, &mut out);
+        }
+        assert_eq!(r.counters.setpoints_sent, 50);
+        // No data for 300 ms: stale → STATUSTEXT, no more setpoints until fresh data.
+        out.clear();
+        r.on_tick(0.2 + 0.3, &mut out);
+        assert!(!r.sending());
+        assert!(out.iter().any(|x| matches!(x, MavMessage::STATUSTEXT(_))));
+        assert_eq!(r.counters.telemetry_losses, 1);
+        gyro(&mut r, 0.6, 1000 + 50 * 4000 + 500_000, &mut out);
+        assert!(r.sending());
     }
 }

@@ -309,6 +309,8 @@ pub async fn run_sitl(
                 break;
             };
             let Ok(n) = r else { break };
+            // Route what one client says to the others (GCS ↔ companion), as autopilots do.
+            let _ = link.forward_to_others(&buf[..n]).await;
             parser.push(&buf[..n]);
             while let Some((_, msg, _)) = parser.next_frame() {
                 messages_in += 1;

@@ -81,6 +81,7 @@ enum Kind {
         sock: UdpSocket,
         peers: Vec<SocketAddr>,
         fixed: bool,
+        last_from: Option<SocketAddr>,
     },
     TcpIn {
         listener: TcpListener,
@@ -109,6 +110,7 @@ impl Link {
                 sock: UdpSocket::bind(a).await?,
                 peers: Vec::new(),
                 fixed: false,
+                last_from: None,
             },
             Address::UdpOut(a) => {
                 let target: SocketAddr =
@@ -124,6 +126,7 @@ impl Link {
                     sock: UdpSocket::bind(bind).await?,
                     peers: vec![target],
                     fixed: true,
+                    last_from: None,
                 }
             }
             Address::TcpIn(a) => Kind::TcpIn {
@@ -161,8 +164,14 @@ impl Link {
     /// `tcpin` link then waits for the next client on the following call.
     pub async fn recv(&mut self, buf: &mut [u8]) -> io::Result<usize> {
         match &mut self.kind {
-            Kind::Udp { sock, peers, fixed } => loop {
+            Kind::Udp {
+                sock,
+                peers,
+                fixed,
+                last_from,
+            } => loop {
                 let (n, from) = sock.recv_from(buf).await?;
+                *last_from = Some(from);
                 if *fixed {
                     // udpout: accept only the target.
                     if !peers.contains(&from) {
@@ -196,6 +205,25 @@ impl Link {
             Kind::TcpOut { stream } => stream.read(buf).await,
             Kind::Serial { port } => port.read(buf).await,
         }
+    }
+
+    /// udpin only: send bytes to every peer except the sender of the last datagram
+    /// (MAVLink routing between a GCS and a companion on one port, as autopilots forward).
+    pub async fn forward_to_others(&mut self, bytes: &[u8]) -> io::Result<()> {
+        if let Kind::Udp {
+            sock,
+            peers,
+            fixed: false,
+            last_from,
+        } = &mut self.kind
+        {
+            for p in peers.iter() {
+                if Some(*p) != *last_from {
+                    sock.send_to(bytes, *p).await?;
+                }
+            }
+        }
+        Ok(())
     }
 
     /// Send bytes to the peer. With no peer yet (udpin/tcpin before anyone spoke) the bytes

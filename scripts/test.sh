@@ -1,0 +1,15 @@
+#!/usr/bin/env bash
+# The project's test command (README "Run the tests"; .ci/run calls it).
+# 1. Rust: unit, integration and end-to-end tests (release profile: they fly simulations).
+# 2. Python interop tests with real pymavlink / MAVProxy / MAVSDK against our binaries.
+# Needs: cargo; python3 with the venv made by scripts/setup-python.sh (.venv); socat.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo test --workspace --release
+cargo build --release --bin mavftc
+export MAVFTC_BIN="$PWD/target/release/mavftc"
+if [ ! -x .venv/bin/python ]; then
+  echo "scripts/test.sh: .venv missing; run scripts/setup-python.sh first" >&2
+  exit 1
+fi
+.venv/bin/python -m pytest -q tests/python
