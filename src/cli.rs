@@ -54,6 +54,13 @@ pub enum Command {
     Sitl(SitlArgs),
     /// SITL + companion over loopback UDP with the default scenario, and a report.
     Demo(DemoArgs),
+    /// Score every diagnosis method on a scenario suite (the arena).
+    Bench {
+        #[command(flatten)]
+        bench: mavftc::arena::BenchArgs,
+        #[command(flatten)]
+        common: Common,
+    },
     /// Reproduce a paper's experiment.
     Reproduce(ReproduceArgs),
     /// Parameter file tools.
@@ -178,6 +185,16 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Run(a) => run_companion(a),
         Command::Sitl(a) => run_sitl(a),
         Command::Demo(a) => demo(a),
+        Command::Bench { bench, common } => {
+            let (airframe, config) = common.load()?;
+            let setup = mavftc::arena::BenchSetup {
+                airframe,
+                diagnosis: config.diagnosis,
+                highgain: config.highgain,
+                config,
+            };
+            mavftc::arena::run_bench_with(&bench, &setup)
+        }
         Command::Reproduce(a) => reproduce(a),
         Command::Config {
             print_default,
@@ -295,17 +312,37 @@ fn runtime() -> Result<tokio::runtime::Runtime> {
         .context("starting the async runtime")
 }
 
+/// Ctrl-C (SIGINT) or SIGTERM: both end a run cleanly, with its summary.
+async fn interrupted() {
+    #[cfg(unix)]
+    {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut term) => {
+                tokio::select! {
+                    _ = tokio::signal::ctrl_c() => {}
+                    _ = term.recv() => {}
+                }
+            }
+            Err(_) => {
+                let _ = tokio::signal::ctrl_c().await;
+            }
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = tokio::signal::ctrl_c().await;
+    }
+}
+
 async fn ctrl_c_or(duration: Option<f64>) {
     match duration {
         Some(d) => {
             tokio::select! {
                 _ = tokio::time::sleep(std::time::Duration::from_secs_f64(d)) => {}
-                _ = tokio::signal::ctrl_c() => {}
+                _ = interrupted() => {}
             }
         }
-        None => {
-            let _ = tokio::signal::ctrl_c().await;
-        }
+        None => interrupted().await,
     }
 }
 

@@ -123,21 +123,20 @@ impl Default for RbfParams {
     /// M_w = 100 (‖Ŵ‖ needed for |f| ≈ 3 rad/s² with these nodes is ≈ 1; the bound only
     /// catches divergence).
     ///
-    /// γ differs from the paper (0.01 → 30). With γ = 0.01 the weight loop is far slower than
-    /// the 2 rad/s fault of §5 and f̂ lags f (fault RMSE ≈ 0.5-0.65 rad/s², see the README's
-    /// reproduction table, which reports both settings). Raising γ, the loop's natural
-    /// frequency (≈ √(γ Σηᵢ² λ(P))) sweeps through the disturbance band (0.5-5 Hz): for γ in
-    /// about 6..20 it resonates with the disturbance and f̂ gets worse; from γ ≈ 30 it sits
-    /// above the band, f̂ follows f + r (the observer cannot tell r from f) and the fault RMSE
-    /// settles at the disturbance's own RMS (≈ 0.09 rad/s²). γ = 3-5 also meets the target
-    /// but sits next to the resonance; γ = 30 is robust across seeds and dt up to 4 ms.
-    /// Measured with `mavftc reproduce cao2019 --json --set observer.gamma=G`.
+    /// γ differs from the paper (0.01 → 10). With γ = 0.01 the weight loop is far slower than
+    /// the 2 rad/s fault of §5 and f̂ lags it (fault RMSE ≈ 0.5-0.65 rad/s², see the README's
+    /// reproduction table, which reports both settings). The fault RMSE falls as γ grows
+    /// (0.20 at γ = 2, ≈ 0.10 at γ = 8, 0.09 at γ = 50, where f̂ follows f + r and the error is
+    /// the disturbance's own RMS: the observer cannot tell r from f). γ = 10 meets the 0.15
+    /// target with margin while amplifying gyro noise less than larger values; it holds across
+    /// seeds and for dt up to 4 ms. Measured with
+    /// `mavftc reproduce cao2019 --json --set observer.gamma=G`.
     fn default() -> Self {
         Self {
             grid_per_axis: 3,
             centre_span_rad_s: 0.5,
             width_rad_s: 1.0,
-            gamma: 30.0,
+            gamma: 10.0,
             weight_bound: 100.0,
             p_matrix: Self::PAPER_P,
             q_lyapunov: Self::PAPER_QL,
@@ -242,6 +241,7 @@ pub struct Config {
     pub ftc: FtcParams,
     pub companion: CompanionParams,
     pub diagnosis: crate::diagnose::params::DiagnosisParams,
+    pub highgain: crate::estimate::highgain::HighGainParams,
 }
 
 /// Why a parameter set was refused.
@@ -453,7 +453,7 @@ mod tests {
         std::fs::write(&f, Config::default_toml()).unwrap();
         assert_eq!(Config::load(Some(&f), &[]).unwrap(), Config::default());
         // Missing key → refused, naming key and file.
-        std::fs::write(&f, Config::default_toml().replace("gamma = 30.0", "")).unwrap();
+        std::fs::write(&f, Config::default_toml().replace("gamma = 10.0", "")).unwrap();
         let e = Config::load(Some(&f), &[]).unwrap_err().to_string();
         assert!(e.contains("gamma") && e.contains("p.toml"), "{e}");
         // Width <= 0 → refused.
@@ -470,7 +470,7 @@ mod tests {
         // NaN → refused.
         std::fs::write(
             &f,
-            Config::default_toml().replace("gamma = 30.0", "gamma = nan"),
+            Config::default_toml().replace("gamma = 10.0", "gamma = nan"),
         )
         .unwrap();
         let e = Config::load(Some(&f), &[]).unwrap_err().to_string();

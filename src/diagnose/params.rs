@@ -51,6 +51,8 @@ pub struct DiagnosisParams {
     pub rel_error_b: f64,
     /// Time constant of the low-pass on f̂ and on the uncertainty terms (s).
     pub filter_tau_s: f64,
+    /// Detection is inhibited for this long after a reset (s): estimator convergence.
+    pub arm_s: f64,
     /// Time the residual must stay above threshold before a detection (s).
     pub hold_s: f64,
     /// Time the residual must stay below `exit_ratio` × threshold before a detection clears (s).
@@ -108,12 +110,16 @@ impl Default for DiagnosisParams {
     /// Defaults and why:
     /// - σ = 0.2 rad/s²: the largest turbulence level of the arena suites (seed 000's 0.5 is
     ///   a proof bound; with it only faults above ≈ 0.8 rad/s² are detectable).
-    /// - margin 0.12 rad/s²: the low-passed f̂ of the RBF observer (γ = 30, τ = 15 ms) under
-    ///   0.003 rad/s gyro noise at 1 kHz stays within ≈ 0.05 rad/s² (measured over nominal
-    ///   arena hours); ×2.4 for tails.
+    /// - margin 0.12 rad/s²: on top of σ, the part of the RBF's filtered ringing (below) that
+    ///   is not disturbance; the arena's nominal hours measure the false-alarm rate it gives.
     /// - ρ_A = ρ_B = 0.2: the arena's model mismatch (±20 % on the A y and B u terms).
-    /// - τ = 15 ms, hold 40 ms: detection in ≈ 60-80 ms for a step fault of twice the
-    ///   threshold; shorter holds let disturbance peaks through.
+    /// - τ = 50 ms, hold 40 ms: detection in ≈ 60-90 ms for a step fault of three times the
+    ///   threshold. The RBF observer's f̂ (γ = 30, dt = 1 ms) rings at 10-20 Hz (its weight
+    ///   loop is a lightly damped oscillator, ω ≈ √(γ Σηᵢ² λ(P)) ≈ 130 rad/s); nominal
+    ///   max ‖f̂_lp‖ over 28 s, σ = 0.1, gyro noise 0.002 rad/s: 0.47 rad/s² at τ = 15 ms,
+    ///   0.27 at 30 ms, 0.18 at 50 ms, 0.09 at 100 ms (high-gain observer: 0.07, 0.06, 0.05,
+    ///   0.03). 50 ms keeps the RBF's ringing below the margin at a ≈ 20 ms delay cost.
+    /// - armed 2 s after reset: the RBF weights start at 0 and the loop rings for ≈ 1 s.
     /// - clear after 1 s below 80 % of the threshold (hysteresis).
     /// - r0 factor 1: seed 000's ball as is.
     /// - isolation window 0.15 s and fit 0.8: a single-surface signature explains > 95 % of the
@@ -135,7 +141,8 @@ impl Default for DiagnosisParams {
             margin_rad_s2: 0.12,
             rel_error_a: 0.2,
             rel_error_b: 0.2,
-            filter_tau_s: 0.015,
+            filter_tau_s: 0.05,
+            arm_s: 2.0,
             hold_s: 0.04,
             clear_s: 1.0,
             exit_ratio: 0.8,
@@ -229,6 +236,7 @@ pub const DIAG_PARAMS: &[crate::config::ParamSpec] = &[
         10.0,
         "low-pass time constant on f̂ and the uncertainty terms"
     ),
+    p!("diagnosis.arm_s", "s", 0.0, 600.0, "detection inhibited this long after a reset (estimator convergence; RBF weights start at 0)"),
     p!(
         "diagnosis.hold_s",
         "s",
@@ -409,12 +417,13 @@ pub const DIAG_PARAMS: &[crate::config::ParamSpec] = &[
 impl DiagnosisParams {
     /// Check every value against [`DIAG_PARAMS`] and the cross-field rules.
     pub fn validate(&self) -> Result<(), DiagnosisParamsError> {
-        let vals: [(&'static str, f64); 30] = [
+        let vals: [(&'static str, f64); 31] = [
             ("sigma_rad_s2", self.sigma_rad_s2),
             ("margin_rad_s2", self.margin_rad_s2),
             ("rel_error_a", self.rel_error_a),
             ("rel_error_b", self.rel_error_b),
             ("filter_tau_s", self.filter_tau_s),
+            ("arm_s", self.arm_s),
             ("hold_s", self.hold_s),
             ("clear_s", self.clear_s),
             ("exit_ratio", self.exit_ratio),

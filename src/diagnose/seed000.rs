@@ -7,6 +7,7 @@
 //! with every field filled. Body FRD.
 //!
 //! Pipeline:
+//! 0. Nothing is decided for `arm_s` after a reset (estimator convergence).
 //! 1. f̂, A(y) y and B u_cmd are low-passed (time constant `filter_tau_s`).
 //! 2. Detection: [`ResidualDetector`] (structured residual against σ + margin and the ρ_A, ρ_B
 //!    model-uncertainty set, plus the ‖e_m‖ > r0 ball test), or, with
@@ -45,6 +46,8 @@ pub struct Seed000Diagnoser {
     isolator: Isolator,
     gyro: GyroMonitor,
     primed: bool,
+    /// Time since reset (s), for the arming delay.
+    since_reset_s: f64,
     f_lp: Vec3,
     ay_lp: Vec3,
     bu_lp: Vec3,
@@ -79,6 +82,7 @@ impl Seed000Diagnoser {
             isolator: Isolator::new(model.b(), model.n_surfaces(), limits_rad, params),
             gyro: GyroMonitor::new(params),
             primed: false,
+            since_reset_s: 0.0,
             f_lp: Vec3::zeros(),
             ay_lp: Vec3::zeros(),
             bu_lp: Vec3::zeros(),
@@ -134,6 +138,7 @@ impl Diagnoser for Seed000Diagnoser {
         self.isolator.reset();
         self.gyro.reset();
         self.primed = false;
+        self.since_reset_s = 0.0;
         self.in_excursion = false;
         self.ind_above_s = 0.0;
         self.ind_below_s = 0.0;
@@ -161,6 +166,12 @@ impl Diagnoser for Seed000Diagnoser {
             self.f_lp += (est.fault_rad_s2 - self.f_lp) * a;
             self.ay_lp += (ay - self.ay_lp) * a;
             self.bu_lp += (bu - self.bu_lp) * a;
+        }
+        self.since_reset_s += dt_s;
+        if self.since_reset_s < self.params.arm_s - TIME_EPS_S {
+            // Not armed: follow the signals, decide nothing.
+            self.baseline = self.f_lp;
+            return Diagnosis::default();
         }
         let r = self.residual.step(
             &self.f_lp,
@@ -278,13 +289,13 @@ mod tests {
         let dt = 1e-3;
         let mut first = None;
         let mut last = Diagnosis::default();
-        for k in 0..1500 {
+        for k in 0..3500 {
             let t = k as f64 * dt;
             let mut u = SurfaceVec::zeros();
             u[4] = 0.05 * (2.0 * t).sin();
             u[0] = -0.05 * (3.0 * t).sin();
             u[1] = -u[0];
-            let f = if t >= 0.5 {
+            let f = if t >= 2.5 {
                 m.b().column(4) * (0.3 - u[4])
             } else {
                 Vec3::zeros()
@@ -302,7 +313,7 @@ mod tests {
             };
             last = d.step(&inp, dt);
             if last.detected && first.is_none() {
-                first = Some(t - 0.5);
+                first = Some(t - 2.5);
             }
         }
         assert!(first.unwrap() < 0.1, "{first:?}");

@@ -17,8 +17,11 @@
 //! engages when ‖Ŵ‖ exceeds `M_w` and the gradient would grow it, and removes (most of) the
 //! radial component, so that ‖Ŵ‖ stays near `M_w` (tested).
 //!
-//! Discretisation: forward Euler over the sample interval `dt_s`, with the input `u` that
-//! was applied over that interval (the sample carries it). Because Euler's O(dt²) term can
+//! Discretisation: semi-implicit (symplectic) Euler over the sample interval `dt_s`: Ŵ is
+//! advanced first and x̂ is then advanced with the f̂ of the new weights, with the input `u`
+//! that was applied over that interval (the sample carries it). Explicit Euler on the pair
+//! (e_m, Ŵ) adds energy every step (the weight loop is a lightly damped oscillator at high γ)
+//! and made f̂ ring at 10-20 Hz in closed loop; the symplectic update does not. Because Euler's O(dt²) term can
 //! still grow ‖Ŵ‖ when the gradient is large, an update that would leave the ball
 //! ‖Ŵ‖ ≤ max(M_w, previous ‖Ŵ‖) is scaled back onto it (discrete projection).
 //!
@@ -51,7 +54,8 @@ pub struct RbfObserver {
     // State carried between steps.
     x_hat: Vec3,
     primed: bool,
-    /// A(y) x̂ + E f̂ + K e_m + Q from the previous step (rad/s²); B u is added when u is known.
+    /// A(y) x̂ + K e_m + Q from the previous step (rad/s²); E f̂ (updated weights) and B u
+    /// are added when the step is taken.
     partial_rate: Vec3,
     /// Ŵ̇ from the previous step is applied by recomputing it from these.
     prev_e: Vec3,
@@ -192,10 +196,15 @@ impl FaultEstimator for RbfObserver {
     fn step(&mut self, s: &Sample, dt_s: f64) -> Estimate {
         let y = s.gyro_rad_s;
         if self.primed {
-            // Propagate x̂ and Ŵ over the interval with the input applied during it.
-            let x_hat_dot = self.partial_rate + self.model.b() * s.surfaces_rad;
-            self.x_hat += x_hat_dot * dt_s;
+            // Semi-implicit (symplectic) Euler over the interval: Ŵ first, then x̂ with the
+            // f̂ of the updated weights (at the previous η), using the input applied during it.
             self.update_weights(dt_s);
+            let mut f_new = Vec3::zeros();
+            for (w, &eta) in self.w.iter().zip(&self.eta) {
+                f_new += w * eta;
+            }
+            let x_hat_dot = self.partial_rate + f_new + self.model.b() * s.surfaces_rad;
+            self.x_hat += x_hat_dot * dt_s;
         } else {
             self.x_hat = y;
             self.primed = true;
@@ -204,7 +213,7 @@ impl FaultEstimator for RbfObserver {
         let f_hat = self.evaluate(&e);
         let a = self.model.a(&y);
         let k = -(self.h + a);
-        self.partial_rate = a * self.x_hat + f_hat + k * e + self.model.q();
+        self.partial_rate = a * self.x_hat + k * e + self.model.q();
         self.prev_e = e;
         self.prev_proj = (self.p * e).dot(&f_hat);
         Estimate {

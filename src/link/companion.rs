@@ -308,8 +308,14 @@ impl Companion {
                     self.counters.wrong_target += 1;
                 }
             }
-            Inbound::CommandAck { command, result }
-                if *command == ids::CMD_SET_MESSAGE_INTERVAL =>
+            Inbound::CommandAck {
+                command,
+                result,
+                target_system,
+                target_component,
+            } if *command == ids::CMD_SET_MESSAGE_INTERVAL
+                && (*target_system == 0 || *target_system == self.header_ids().0)
+                && (*target_component == 0 || *target_component == self.own_ids.1) =>
             {
                 // ACKs do not name the message id; assign to the oldest unacked request.
                 if let Some(s) = self

@@ -63,6 +63,8 @@ pub enum Inbound {
     CommandAck {
         command: u32,
         result: u8,
+        target_system: u8,
+        target_component: u8,
     },
     Command {
         command: u32,
@@ -242,6 +244,8 @@ pub fn decode(msg: &MavMessage) -> Result<Inbound, Reject> {
         MavMessage::COMMAND_ACK(m) => Inbound::CommandAck {
             command: m.command as u32,
             result: m.result as u8,
+            target_system: m.target_system,
+            target_component: m.target_component,
         },
         MavMessage::COMMAND_LONG(m) => Inbound::Command {
             command: m.command as u32,

@@ -257,7 +257,8 @@ pub async fn run_sitl(
     tokio::pin!(shutdown);
     let end = duration_s.unwrap_or(f64::INFINITY);
     'outer: loop {
-        if ap.t_s() >= end {
+        // Half a step of tolerance: simulation time is a sum of 1 ms steps.
+        if ap.t_s() + 0.5 * PHYSICS_DT_S >= end {
             break;
         }
         // Decide how far to run the physics before looking at the link again.
@@ -312,8 +313,9 @@ pub async fn run_sitl(
             // Route what one client says to the others (GCS ↔ companion), as autopilots do.
             let _ = link.forward_to_others(&buf[..n]).await;
             parser.push(&buf[..n]);
-            while let Some((_, msg, _)) = parser.next_frame() {
+            while let Some((h, msg, _)) = parser.next_frame() {
                 messages_in += 1;
+                ap.sender = (h.system_id as u8, h.component_id);
                 match mapping::decode(&msg) {
                     Ok(m) => ap.on_message(&m, &mut out),
                     Err(e) => {

@@ -206,6 +206,8 @@ pub struct SitlAutopilot {
     /// Tracking error of the rate loop's reference (the scripted profile) after t = 2 s.
     pub track: TrackStats,
     pub lockstep_waiting: bool,
+    /// (system, component) of the sender of the message being handled (ACK target).
+    pub sender: (u8, u8),
     pub setpoints_received: u64,
     /// Trace at 50 Hz: (t, true rates, scripted reference rates, mode).
     pub trace: Vec<(f64, Vec3, Vec3, u8)>,
@@ -289,6 +291,7 @@ impl SitlAutopilot {
             params,
             track: TrackStats::default(),
             lockstep_waiting: false,
+            sender: (0, 0),
             setpoints_received: 0,
             trace: Vec::new(),
         }
@@ -484,11 +487,11 @@ impl SitlAutopilot {
                 magnitude: kind.1,
             });
         }
-        mapping::fault_truth((t * 1e6) as u64, &slots)
+        mapping::fault_truth((t * 1e6).round() as u64, &slots)
     }
 
     fn ack(&self, command: u32, result: u8, out: &mut Vec<MavMessage>) {
-        if let Some(m) = mapping::command_ack(command, result, (0, 0)) {
+        if let Some(m) = mapping::command_ack(command, result, self.sender) {
             out.push(m);
         }
     }

@@ -10,8 +10,9 @@
 //!
 //! Loop per step k (dt fixed): gyro `y_k` and the commands applied over the last interval
 //! → observer → controller → allocator (bounds: position ∩ rate-reachable from the last
-//! command) → the simulator integrates one step. The observer is given the commanded
-//! deflections (what an autopilot knows), not the actual surface positions.
+//! command) → the simulator integrates one step. The observer is given the positions the
+//! airframe's actuator model predicts for the commands (what a companion can know), not the
+//! simulator's actual surface positions (identical with ideal actuators).
 //!
 //! Metrics use samples with t ≥ 2 s (after the initial transient).
 
@@ -132,16 +133,24 @@ pub fn fly(af: &Airframe, opts: &Options, variant: FtcVariant, observer: &RbfPar
     let steps = (opts.duration_s / opts.dt_s).round() as usize;
     let mut rows = Vec::with_capacity(steps + 1);
     let mut u_prev = SurfaceVec::zeros();
+    // The observer is given the airframe's actuator model's prediction of the surface
+    // positions for the commands (an autopilot knows its commands, not the positions).
+    let mut act_model = mavftc_sitl::actuator::ActuatorBank::new(af, opts.actuators);
     let mut unattained = Vec3::zeros();
     for k in 0..=steps {
         let t = k as f64 * opts.dt_s;
         let st = *sim.state();
         let dt = if k == 0 { 0.0 } else { opts.dt_s };
+        let u_seen = if k == 0 {
+            u_prev
+        } else {
+            act_model.step(&u_prev, opts.dt_s)
+        };
         let est = obs.step(
             &Sample {
                 t_s: t,
                 gyro_rad_s: st.gyro_rad_s,
-                surfaces_rad: u_prev,
+                surfaces_rad: u_seen,
             },
             dt,
         );

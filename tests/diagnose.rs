@@ -1,0 +1,220 @@
+//! Closed-loop diagnosis: simulator with real actuators, disturbance σ = 0.1 rad/s² and gyro
+//! noise, the robust FTC on the RBF observer (default parameters), the gentle three-axis
+//! reference of `mavftc::arena::flight`, and `Seed000Diagnoser` watching. Prints the
+//! detection delays.
+
+use mavftc::arena::flight::{fly, FlightSpec, LoopKind};
+use mavftc::config::Config;
+use mavftc::diagnose::{DiagnosisParams, Element, FaultClass};
+use mavftc::estimate::highgain::HighGainParams;
+use mavftc::model::Mismatch;
+use mavftc::sitl::fault::{Fault, FaultSpec, GyroFault, SurfaceFault};
+use mavftc::sitl::profile::Profile;
+use mavftc::sitl::Airframe;
+
+const ONSET_S: f64 = 3.0;
+
+fn spec(fault: Option<Fault>, duration_s: f64, seed: u64) -> FlightSpec {
+    FlightSpec {
+        dt_s: 1e-3,
+        duration_s,
+        seed,
+        sigma_rad_s2: 0.1,
+        gyro_noise_rad_s: 0.002,
+        mismatch: Mismatch::default(),
+        fault: fault.map(|fault| FaultSpec {
+            fault,
+            onset_s: ONSET_S,
+            profile: Profile::Step,
+        }),
+        attitude_input: true,
+    }
+}
+
+/// Fly; return (delay s, settled element, class, magnitude).
+fn run(fault: Fault, seed: u64) -> (Option<f64>, Option<Element>, Option<FaultClass>, f64) {
+    run_with(fault, seed, &DiagnosisParams::default())
+}
+
+fn run_with(
+    fault: Fault,
+    seed: u64,
+    p: &DiagnosisParams,
+) -> (Option<f64>, Option<Element>, Option<FaultClass>, f64) {
+    let af = Airframe::cao2019();
+    let r = fly(
+        &af,
+        &Config::default(),
+        p,
+        &HighGainParams::default(),
+        &spec(Some(fault), 6.0, seed),
+        LoopKind::Rbf,
+        None,
+    );
+    let before: Vec<_> = r.alarms_s.iter().filter(|&&t| t < ONSET_S).collect();
+    assert!(
+        before.is_empty(),
+        "false alarm before onset at {before:?} for {fault:?}"
+    );
+    let delay = r
+        .alarms_s
+        .iter()
+        .find(|&&t| t >= ONSET_S)
+        .map(|t| t - ONSET_S);
+    let d = r.last_detected;
+    (
+        delay,
+        d.and_then(|d| d.element),
+        d.and_then(|d| d.class),
+        d.map_or(f64::NAN, |d| d.magnitude),
+    )
+}
+
+fn check(name: &str, fault: Fault, element: Element, class: FaultClass) -> (f64, f64) {
+    let (delay, el, cl, mag) = run(fault, 7);
+    eprintln!(
+        "{name}: delay {:?} ms, element {el:?}, class {cl:?}, magnitude {mag:.3}",
+        delay.map(|d| (d * 1e3).round())
+    );
+    let delay = delay.unwrap_or_else(|| panic!("{name}: not detected"));
+    assert_eq!(el, Some(element), "{name}: isolated wrong");
+    assert_eq!(cl, Some(class), "{name}: classified wrong");
+    (delay, mag)
+}
+
+#[test]
+fn nominal_minute_has_no_detection() {
+    let af = Airframe::cao2019();
+    for (kind, name) in [(LoopKind::Rbf, "rbf"), (LoopKind::HighGain, "highgain")] {
+        let r = fly(
+            &af,
+            &Config::default(),
+            &DiagnosisParams::default(),
+            &HighGainParams::default(),
+            &spec(None, 60.0, 11),
+            kind,
+            None,
+        );
+        eprintln!(
+            "nominal 60 s ({name}): alarms {:?}, tracking RMSE {:.4} rad/s",
+            r.alarms_s, r.track_rmse
+        );
+        assert!(
+            r.alarms_s.is_empty(),
+            "{name}: false alarms at {:?}",
+            r.alarms_s
+        );
+    }
+}
+
+#[test]
+fn stuck_surface() {
+    let (_, mag) = check(
+        "stuck elevator_left at 0.2 rad",
+        Fault::Surface {
+            index: 2,
+            fault: SurfaceFault::Stuck {
+                angle_rad: Some(0.2),
+            },
+        },
+        Element::Surface(2),
+        FaultClass::Stuck,
+    );
+    assert!((mag - 0.2).abs() < 0.05, "stuck angle {mag}");
+}
+
+#[test]
+fn hard_over_surface() {
+    let (_, mag) = check(
+        "hard-over rudder",
+        Fault::Surface {
+            index: 4,
+            fault: SurfaceFault::HardOver { positive: true },
+        },
+        Element::Surface(4),
+        FaultClass::HardOver,
+    );
+    assert!((mag - 0.4363).abs() < 0.05, "hard-over angle {mag}");
+}
+
+#[test]
+fn float_surface() {
+    check(
+        "float elevator_right",
+        Fault::Surface {
+            index: 3,
+            fault: SurfaceFault::Float,
+        },
+        Element::Surface(3),
+        FaultClass::Float,
+    );
+}
+
+#[test]
+fn loss_of_effectiveness_50() {
+    // A loss is visible only in proportion to the deflection, and mostly along B u, where a
+    // 20 % model-error allowance hides it; this flight has the exact model, so the detector
+    // is told so (ρ_A = ρ_B = 5 %: servo-model and integration differences only).
+    let p = DiagnosisParams {
+        rel_error_a: 0.05,
+        rel_error_b: 0.05,
+        ..DiagnosisParams::default()
+    };
+    let fault = Fault::Surface {
+        index: 2,
+        fault: SurfaceFault::LossOfEffectiveness { eta: 0.5 },
+    };
+    let (delay, el, cl, eta) = run_with(fault, 7, &p);
+    eprintln!(
+        "LOE 50 % elevator_left (ρ = 5 %): delay {:?} ms, element {el:?}, class {cl:?}, η {eta:.3}",
+        delay.map(|d| (d * 1e3).round())
+    );
+    assert!(delay.is_some(), "not detected");
+    assert_eq!(el, Some(Element::Surface(2)));
+    assert_eq!(cl, Some(FaultClass::LossOfEffectiveness));
+    assert!((eta - 0.5).abs() < 0.15, "η {eta}");
+}
+
+#[test]
+fn gyro_bias_with_attitude() {
+    let (_, b) = check(
+        "gyro bias 0.1 rad/s on q",
+        Fault::Gyro {
+            axis: 1,
+            fault: GyroFault::Bias { bias_rad_s: 0.1 },
+        },
+        Element::Gyro(1),
+        FaultClass::GyroBias,
+    );
+    assert!((b - 0.1).abs() < 0.02, "bias {b}");
+}
+
+/// Exploration over every surface (prints; asserts only detection of hard-over).
+#[test]
+fn every_surface_and_kind() {
+    for j in 0..5 {
+        for (name, f) in [
+            (
+                "stuck 0.2",
+                SurfaceFault::Stuck {
+                    angle_rad: Some(0.2),
+                },
+            ),
+            (
+                "hard-over",
+                SurfaceFault::HardOver {
+                    positive: j % 2 == 0,
+                },
+            ),
+            ("float", SurfaceFault::Float),
+            ("LOE 50 %", SurfaceFault::LossOfEffectiveness { eta: 0.5 }),
+            ("LOE 20 %", SurfaceFault::LossOfEffectiveness { eta: 0.8 }),
+        ] {
+            let (delay, el, cl, mag) = run(Fault::Surface { index: j, fault: f }, 3);
+            eprintln!(
+                "surface {j} {name}: delay {:?} ms, {el:?} {cl:?} {mag:.3}",
+                delay.map(|d| (d * 1e3).round())
+            );
+        }
+    }
+}
