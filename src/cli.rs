@@ -411,7 +411,7 @@ fn run_sitl(a: SitlArgs) -> Result<()> {
         a.duration,
         None,
         async {
-            let _ = tokio::signal::ctrl_c().await;
+            interrupted().await;
         },
     ))?;
     eprintln!("mavftc sitl: {:.2} s simulated in {:.2} s wall ({:.1}× real time); {} messages in, {} out; {} setpoints; rate RMSE {:?} rad/s",

@@ -39,6 +39,7 @@ pub fn all_params() -> impl Iterator<Item = &'static ParamSpec> {
     PARAMS
         .iter()
         .chain(crate::diagnose::params::DIAG_PARAMS.iter())
+        .chain(crate::estimate::highgain::HIGHGAIN_PARAMS.iter())
 }
 
 /// The parameters of this file's sections (the default value is taken from [`Config::default`]).
@@ -342,6 +343,12 @@ impl Config {
                 }
             }
         }
+        cfg.diagnosis
+            .validate()
+            .map_err(|e| bad("diagnosis", e.to_string()))?;
+        cfg.highgain
+            .validate()
+            .map_err(|e| bad("highgain", e.to_string()))?;
         if !is_spd(&cfg.observer.p_matrix()) {
             return Err(bad(
                 "observer.p_matrix",
@@ -370,20 +377,25 @@ impl Config {
             "# mavftc parameters. Every key is required; override any on the command line with\n\
              # --set section.key=value. Units and ranges are given above each key.\n",
         );
-        let mut section = "";
+        let mut sections: Vec<&str> = Vec::new();
         for spec in all_params() {
-            let (sec, key) = spec.name.split_once('.').unwrap_or(("", spec.name));
-            if sec != section {
-                out.push_str(&format!("\n[{sec}]\n"));
-                section = sec;
+            let sec = spec.name.split_once('.').map(|x| x.0).unwrap_or("");
+            if !sections.contains(&sec) {
+                sections.push(sec);
             }
-            let val = lookup(&v, spec.name)
-                .map(|x| x.to_string())
-                .unwrap_or_default();
-            out.push_str(&format!(
-                "# {} [{}; range {} .. {}]\n{key} = {val}\n",
-                spec.doc, spec.unit, spec.min, spec.max
-            ));
+        }
+        for sec in sections {
+            out.push_str(&format!("\n[{sec}]\n"));
+            for spec in all_params().filter(|p| p.name.split_once('.').map(|x| x.0) == Some(sec)) {
+                let key = &spec.name[sec.len() + 1..];
+                let val = lookup(&v, spec.name)
+                    .map(|x| x.to_string())
+                    .unwrap_or_default();
+                out.push_str(&format!(
+                    "# {} [{}; range {} .. {}]\n{key} = {val}\n",
+                    spec.doc, spec.unit, spec.min, spec.max
+                ));
+            }
         }
         out
     }

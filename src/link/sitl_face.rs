@@ -508,9 +508,9 @@ impl SitlAutopilot {
                 out.push(mapping::status_text(
                     4,
                     &format!(
-                        "SITL: fault {} at t={:.2}s",
-                        short(&self.af, &spec),
-                        spec.onset_s
+                        "SITL t={:.1}s fault: {}",
+                        spec.onset_s,
+                        short(&self.af, &spec)
                     ),
                 ));
             }
@@ -822,19 +822,36 @@ fn profile_code(p: &Profile) -> u8 {
     }
 }
 
-fn short(af: &Airframe, f: &FaultSpec) -> String {
+/// Short human text (fits STATUSTEXT's 50 bytes with its prefix).
+pub fn short(af: &Airframe, f: &FaultSpec) -> String {
+    let name = |i: usize| af.surfaces.get(i).map(|s| s.name.as_str()).unwrap_or("?");
     match f.fault {
-        Fault::Surface { index, fault } => format!(
-            "{:?} on {}",
-            fault,
-            af.surfaces
-                .get(index)
-                .map(|s| s.name.as_str())
-                .unwrap_or("?")
-        ),
+        Fault::Surface { index, fault } => match fault {
+            SurfaceFault::Stuck { angle_rad: Some(a) } => {
+                format!("{} stuck {a:.2}rad", name(index))
+            }
+            SurfaceFault::Stuck { angle_rad: None } => format!("{} stuck", name(index)),
+            SurfaceFault::HardOver { positive } => {
+                format!(
+                    "{} hardover{}",
+                    name(index),
+                    if positive { "+" } else { "-" }
+                )
+            }
+            SurfaceFault::Float => format!("{} float", name(index)),
+            SurfaceFault::LossOfEffectiveness { eta } => format!("{} eta {eta:.2}", name(index)),
+            SurfaceFault::Bias { bias_rad } => format!("{} bias {bias_rad:.2}rad", name(index)),
+        },
         Fault::Gyro { axis, fault } => {
-            format!("{:?} on gyro {}", fault, ["p", "q", "r"][axis.min(2)])
+            let a = ["p", "q", "r"][axis.min(2)];
+            match fault {
+                GyroFault::Bias { bias_rad_s } => format!("gyro {a} bias {bias_rad_s:.3}"),
+                GyroFault::Drift { rate_rad_s2 } => format!("gyro {a} drift {rate_rad_s2:.3}"),
+                GyroFault::Scale { factor } => format!("gyro {a} scale {factor:.2}"),
+                GyroFault::Stuck => format!("gyro {a} stuck"),
+                GyroFault::Noise { std_rad_s } => format!("gyro {a} noise {std_rad_s:.3}"),
+            }
         }
-        Fault::Additive { fault } => format!("additive {fault:?}"),
+        Fault::Additive { .. } => "additive moment".into(),
     }
 }

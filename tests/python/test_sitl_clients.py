@@ -125,12 +125,12 @@ def test_pymavlink_gcs_injects_faults_beside_the_companion(mavftc_mod, free_port
         ack, start = gcs.command(support.MAV_CMD_INJECT_FAILURE, [102, 2, 5, 0, 0, 0, 0])
         assert ack.result == support.MAV_RESULT_ACCEPTED, ack
         txt = gcs.wait(
-            lambda m: is_from(m, "STATUSTEXT", 1) and m.text.startswith("SITL: fault"),
+            lambda m: is_from(m, "STATUSTEXT", 1) and m.text.startswith("SITL t=") and " fault: " in m.text,
             3,
             "SITL STATUSTEXT for the fault",
             since=start,
         )
-        assert "Stuck" in txt.text, txt.text
+        assert "rudder stuck" in txt.text, txt.text
         t = gcs.wait(
             lambda m: is_from(m, "FTC_FAULT_TRUTH", 1) and m.fault_count >= 1, 2, "FTC_FAULT_TRUTH with the fault",
             since=start,
@@ -412,12 +412,6 @@ def test_mavsdk_connects_and_reads_telemetry(free_port, procs, mavftc_bin, tmp_p
     assert sitl.poll() is None and comp.poll() is None
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="Rust bug (reported): `mavftc sitl --duration D` never exits when the accumulated "
-    "1 ms physics steps stop just below D (e.g. D = 2, 3, 10, 12, 15 s): the run loop "
-    "neither steps (t + dt/2 >= D) nor ends (t < D). Drop this marker with the fix.",
-)
 def test_sitl_stops_after_its_duration(procs, mavftc_bin, tmp_path):
     """--duration is simulated seconds; with --speedup 100 every run takes well under 1 s."""
     for d in (1, 2, 3, 5, 10, 12):
