@@ -156,7 +156,13 @@ impl Companion {
             surface_obs: RbfObserver::new(model, &cfg.observer),
             diagnoser,
             supervisor: Supervisor::new(&cfg.diagnosis),
-            loop_obs: RbfObserver::new(loop_model, &cfg.observer),
+            loop_obs: RbfObserver::new(
+                loop_model,
+                &crate::config::RbfParams {
+                    gamma: cfg.companion.loop_gamma,
+                    ..cfg.observer
+                },
+            ),
             loop_ctrl: FtcController::new(loop_model, cfg.ftc, FtcVariant::Robust),
             loop_model,
             airframe,

@@ -1,0 +1,127 @@
+//! End to end over real loopback sockets against the built-in SITL.
+//!
+//! 1. `mavftc sitl` and `mavftc run` as separate processes: 10 simulated minutes of nominal
+//!    flight with disturbance and gyro noise → the companion declares no fault.
+//! 2. The demo's two flights (in one process, real UDP): a stuck elevator is detected and
+//!    blamed on the right surface, and in `rates` mode the companion lowers the SITL's
+//!    rate-tracking RMSE on the axes the fault disturbs (the ratio is printed).
+
+use std::process::Command;
+
+fn bin() -> &'static str {
+    env!("CARGO_BIN_EXE_mavftc")
+}
+
+fn free_udp_port() -> u16 {
+    std::net::UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+#[test]
+fn ten_nominal_minutes_no_fault_declared() {
+    let dir = std::env::temp_dir().join(format!("mavftc-e2e-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let port = free_udp_port();
+    let speedup = 20.0;
+    let sim_s = 600.0;
+    let mut sitl = Command::new(bin())
+        .args([
+            "sitl",
+            "--listen",
+            &format!("udpin:127.0.0.1:{port}"),
+            "--speedup",
+            &speedup.to_string(),
+            "--duration",
+            &sim_s.to_string(),
+            "--seed",
+            "11",
+        ])
+        .arg("--summary-json")
+        .arg(dir.join("sitl.json"))
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(200));
+    let wall = sim_s / speedup;
+    let out = Command::new(bin())
+        .args([
+            "run",
+            "--connect",
+            &format!("udpout:127.0.0.1:{port}"),
+            "--duration",
+            &(wall - 0.5).to_string(),
+        ])
+        .arg("--summary-json")
+        .arg(dir.join("run.json"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let st = sitl.wait().unwrap();
+    assert!(st.success());
+    let run: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).unwrap()).unwrap();
+    let c = &run["counters"];
+    let samples = c["gyro_samples"].as_u64().unwrap();
+    eprintln!(
+        "nominal {sim_s} s simulated: {samples} gyro samples, faults declared {}, STATUSTEXT {}",
+        c["faults_declared"], c["statustext_sent"]
+    );
+    assert!(
+        samples as f64 > 0.9 * 250.0 * (sim_s - 20.0),
+        "companion kept up: {samples} samples"
+    );
+    assert_eq!(
+        c["faults_declared"].as_u64(),
+        Some(0),
+        "false alarm in nominal flight: {run}"
+    );
+    assert_eq!(run["final_state"].as_str(), Some("Nominal"));
+}
+
+#[test]
+fn stuck_elevator_detected_and_rates_mode_lowers_tracking_error() {
+    use mavftc::config::Config;
+    use mavftc::demo::{DemoOptions, DEMO_SCENARIO};
+    use mavftc::link::sitl_face::Scenario;
+    let af = mavftc::sitl::Airframe::cao2019();
+    let mut scenario = Scenario::from_toml(DEMO_SCENARIO, &af).unwrap();
+    scenario.faults.truncate(1); // the stuck elevator at t = 8 s
+    let o = DemoOptions {
+        duration_s: 16.0,
+        speedup: 4.0,
+        seed: 1,
+        port: 0,
+        out: std::env::temp_dir().join(format!("mavftc-e2e-demo-{}", std::process::id())),
+        quiet: true,
+    };
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .unwrap();
+    let r = rt
+        .block_on(mavftc::demo::run(&af, &Config::default(), &scenario, &o))
+        .unwrap();
+    let f = &r.faults[0];
+    eprintln!(
+        "stuck elevator: detected after {:?} ms, blamed {:?}",
+        f.delay_ms, f.blamed
+    );
+    eprintln!(
+        "rate RMSE own {:?} / companion {:?} → ratio {:?}",
+        r.track_rmse_own_rad_s, r.track_rmse_companion_rad_s, r.rmse_ratio
+    );
+    assert_eq!(r.false_alarms_before_first_fault, 0);
+    assert!(f.delay_ms.is_some_and(|d| d < 250.0), "{f:?}");
+    assert_eq!(f.blamed.as_deref(), Some("elevator_left"));
+    assert!(
+        r.rmse_ratio[0] > 1.1 && r.rmse_ratio[1] > 1.1,
+        "ratio {:?}",
+        r.rmse_ratio
+    );
+}
