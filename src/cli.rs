@@ -103,7 +103,8 @@ pub struct SitlArgs {
     /// Run at N × real time.
     #[arg(long, default_value_t = 1.0, conflicts_with = "lockstep")]
     pub speedup: f64,
-    /// As fast as possible; in OFFBOARD wait for each setpoint (deterministic).
+    /// In step with a companion in rates/attitude mode: hold until its first setpoint, then
+    /// wait for its setpoint after every IMU sample (deterministic, as fast as the round trip).
     #[arg(long)]
     pub lockstep: bool,
     #[arg(long, default_value_t = 1)]

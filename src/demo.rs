@@ -240,9 +240,19 @@ pub async fn run(
             .iter()
             .filter(in_window)
             .find(|e| e.state.map(|s| s as u8 >= 2).unwrap_or(false));
-        let blamed = conf
-            .or(det)
-            .and_then(|e| e.element)
+        // The settled blame: the last element the diagnoser named within the fault's window.
+        let blamed = own
+            .companion
+            .events
+            .iter()
+            .filter(|e| {
+                e.state.is_none()
+                    && e.sample_t_s
+                        .map(|t| t >= f.onset_s && t < next)
+                        .unwrap_or(false)
+            })
+            .filter_map(|e| e.element)
+            .last()
             .map(|el| crate::link::companion::describe(af, Some(el), None));
         let detected_s = det.and_then(|e| e.sample_t_s);
         faults.push(FaultReport {

@@ -135,6 +135,7 @@ pub struct Companion {
     t_us: u64,
     boot_s: f64,
     prev_detected: bool,
+    prev_element: Option<Element>,
     engage_sent: bool,
     /// Diagnosis starts at this sample time (µs) after a start or reset.
     warm_until_us: Option<u64>,
@@ -206,6 +207,7 @@ impl Companion {
             t_us: 0,
             boot_s: f64::NAN,
             prev_detected: false,
+            prev_element: None,
             engage_sent: false,
             warm_until_us: None,
         })
@@ -252,7 +254,7 @@ impl Companion {
 
     fn text(&mut self, now_s: f64, severity: u8, msg: String, out: &mut Vec<MavMessage>) {
         tracing::info!(severity, "{msg}");
-        self.events.push(Event {
+        self.push_event(Event {
             t_s: now_s,
             sample_t_s: self.last_gyro_us.map(|t| t as f64 * 1e-6),
             text: msg.clone(),
@@ -261,6 +263,16 @@ impl Companion {
         });
         out.push(mapping::status_text(severity, &msg));
         self.counters.statustext_sent += 1;
+    }
+
+    /// Keep at most `MAX_EVENTS` events (the oldest half goes when full), so a long run
+    /// does not grow without bound.
+    fn push_event(&mut self, e: Event) {
+        const MAX_EVENTS: usize = 10_000;
+        if self.events.len() >= MAX_EVENTS {
+            self.events.drain(..MAX_EVENTS / 2);
+        }
+        self.events.push(e);
     }
 
     /// Count a value refused by the mapping.
@@ -492,6 +504,25 @@ impl Companion {
                     e.state = Some(tr.to);
                     e.element = tr.element;
                 }
+            }
+            if self.diag.element != self.prev_element {
+                // Every change of the blamed element is an event (STATUSTEXT is only sent on
+                // supervisor transitions); the demo reports the settled one.
+                self.prev_element = self.diag.element;
+                self.push_event(Event {
+                    t_s: now_s,
+                    sample_t_s: Some(time_us as f64 * 1e-6),
+                    text: format!(
+                        "blamed: {}",
+                        describe(
+                            &self.airframe,
+                            self.diag.element,
+                            self.diag.class.map(|c| format!("{c:?}"))
+                        )
+                    ),
+                    state: None,
+                    element: self.diag.element,
+                });
             }
             if self.diag.detected && !self.prev_detected {
                 self.counters.faults_declared += 1;

@@ -208,8 +208,10 @@ use super::sitl_face::{SitlAutopilot, SitlOptions, PHYSICS_DT_S};
 pub enum Pace {
     /// Simulation time = wall time × speedup.
     RealTime { speedup: f64 },
-    /// As fast as possible; in OFFBOARD, after each IMU sample wait (at most
-    /// `LOCKSTEP_TIMEOUT`) for the companion's setpoint, so runs are deterministic.
+    /// In step with a companion in `rates`/`attitude` mode: t is held at 0 (telemetry repeated
+    /// every 50 ms) until the first SET_ATTITUDE_TARGET; from then on, after each IMU sample the
+    /// SITL waits (at most `LOCKSTEP_TIMEOUT`, counted) for the next setpoint, so a run is
+    /// deterministic for a seed and scenario and goes as fast as the round trip allows.
     Lockstep,
 }
 
@@ -256,6 +258,7 @@ pub async fn run_sitl(
     let ids = (1u8, 1u8);
     tokio::pin!(shutdown);
     let end = duration_s.unwrap_or(f64::INFINITY);
+    let mut last_snapshot: Option<Instant> = None;
     'outer: loop {
         // Half a step of tolerance: simulation time is a sum of 1 ms steps.
         if ap.t_s() + 0.5 * PHYSICS_DT_S >= end {
@@ -267,6 +270,17 @@ pub async fn run_sitl(
                 t0.elapsed().as_secs_f64() * speedup,
                 Some(Duration::from_millis(1)),
             ),
+            Pace::Lockstep if !ap.has_setpoint() => {
+                // Hold t until a companion answers: repeat the telemetry every 50 ms.
+                if last_snapshot
+                    .map(|t: Instant| t.elapsed() >= Duration::from_millis(50))
+                    .unwrap_or(true)
+                {
+                    ap.snapshot(&mut out);
+                    last_snapshot = Some(Instant::now());
+                }
+                (ap.t_s(), Some(Duration::from_millis(50)))
+            }
             Pace::Lockstep => {
                 if ap.lockstep_waiting {
                     (ap.t_s(), Some(LOCKSTEP_TIMEOUT))
@@ -278,7 +292,7 @@ pub async fn run_sitl(
         while ap.t_s() + 0.5 * PHYSICS_DT_S < target_t.min(end) && !ap.lockstep_waiting {
             ap.step(&mut out);
             let imu = ap.streams_due(&mut out);
-            if imu && pace == Pace::Lockstep && ap.mode() == super::sitl_face::SitlMode::Offboard {
+            if imu && pace == Pace::Lockstep {
                 ap.lockstep_waiting = true;
             }
         }

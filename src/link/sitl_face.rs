@@ -383,6 +383,24 @@ impl SitlAutopilot {
         (self.t_s() * 1e3) as u32
     }
 
+    /// Whether the SITL has ever received a setpoint (lockstep starts on the first one).
+    pub fn has_setpoint(&self) -> bool {
+        self.setpoints_received > 0
+    }
+
+    /// The current telemetry, once, whatever is due (heartbeat, IMU, attitude, servos,
+    /// target): repeated while lockstep holds t = 0 waiting for a companion.
+    pub fn snapshot(&mut self, out: &mut Vec<MavMessage>) {
+        let saved: Vec<f64> = self.streams.iter().map(|s| s.next_s).collect();
+        for s in self.streams.iter_mut() {
+            s.next_s = f64::NEG_INFINITY;
+        }
+        self.streams_due(out);
+        for (s, n) in self.streams.iter_mut().zip(saved) {
+            s.next_s = n;
+        }
+    }
+
     /// Telemetry due at the current simulation time.
     pub fn streams_due(&mut self, out: &mut Vec<MavMessage>) -> bool {
         let t = self.t_s();
@@ -749,14 +767,23 @@ impl SitlAutopilot {
                     let id = id as u32;
                     match self.streams.iter_mut().find(|s| s.id == id) {
                         Some(s) => {
-                            s.period_s = if us < 0.0 {
+                            let period = if us < 0.0 {
                                 0.0
                             } else if us == 0.0 {
                                 1.0 / self.opts.stream_rate_hz
                             } else {
                                 (us as f64 * 1e-6).max(1e-3)
                             };
-                            s.next_s = self.sim.state().t_s;
+                            // Keep the phase when the period is unchanged, and put a new
+                            // period on its own grid, so that a request's wall-clock arrival
+                            // does not shift the streams (lockstep determinism).
+                            if period != s.period_s {
+                                s.period_s = period;
+                                if period > 0.0 {
+                                    let t = self.sim.state().t_s;
+                                    s.next_s = (t / period).ceil() * period;
+                                }
+                            }
                             self.ack(*command, ids::RESULT_ACCEPTED, out);
                         }
                         None => {
