@@ -176,9 +176,9 @@ pub fn decode(msg: &MavMessage) -> Result<Inbound, Reject> {
             if e.iter().any(|x| x.abs() > 2.0 * std::f64::consts::PI) {
                 return Err(Reject::Absurd("ATTITUDE.angles"));
             }
-            // Rates are reported with the attitude; the caller takes both.
-            let r = rates("ATTITUDE.rates", m.rollspeed, m.pitchspeed, m.yawspeed)?;
-            let _ = r;
+            // The message is refused whole if its rates are bad; `attitude_rates` hands the
+            // (validated) rates to the caller as a lower-grade gyro sample.
+            rates("ATTITUDE.rates", m.rollspeed, m.pitchspeed, m.yawspeed)?;
             Inbound::Attitude {
                 time_us: m.time_boot_ms as u64 * 1000,
                 euler_rad: e,

@@ -461,16 +461,14 @@ impl SitlAutopilot {
     fn truth(&self) -> MavMessage {
         let t = self.t_s();
         let mut slots = Vec::with_capacity(4);
-        for (f, g) in self.sim.faults().iter(t) {
+        for (f, _) in self.sim.faults().iter(t) {
             if t < f.onset_s {
                 continue;
             }
-            let _ = g;
+            // (unit, index, FTC_FAULT_KIND, magnitude in the kind's unit)
             let (unit, index, kind, magnitude) = match f.fault {
-                Fault::Surface { index, fault } => (
-                    0u8,
-                    index as u8,
-                    match fault {
+                Fault::Surface { index, fault } => {
+                    let (kind, mag) = match fault {
                         SurfaceFault::Stuck { angle_rad } => (1u8, angle_rad.unwrap_or(f64::NAN)),
                         SurfaceFault::HardOver { positive } => {
                             (2, if positive { 1.0 } else { -1.0 })
@@ -478,31 +476,28 @@ impl SitlAutopilot {
                         SurfaceFault::Float => (3, 0.0),
                         SurfaceFault::LossOfEffectiveness { eta } => (4, eta),
                         SurfaceFault::Bias { bias_rad } => (5, bias_rad),
-                    },
-                    0.0,
-                ),
-                Fault::Gyro { axis, fault } => (
-                    1,
-                    axis as u8,
-                    match fault {
-                        GyroFault::Bias { bias_rad_s } => (5, bias_rad_s),
+                    };
+                    (0u8, index as u8, kind, mag)
+                }
+                Fault::Gyro { axis, fault } => {
+                    let (kind, mag) = match fault {
+                        GyroFault::Bias { bias_rad_s } => (5u8, bias_rad_s),
                         GyroFault::Drift { rate_rad_s2 } => (6, rate_rad_s2),
                         GyroFault::Scale { factor } => (7, factor),
                         GyroFault::Stuck => (8, f64::NAN),
                         GyroFault::Noise { std_rad_s } => (9, std_rad_s),
-                    },
-                    0.0,
-                ),
-                Fault::Additive { .. } => (2, 0, (10, f64::NAN), 0.0),
+                    };
+                    (1, axis as u8, kind, mag)
+                }
+                Fault::Additive { .. } => (2, 0, 10, f64::NAN),
             };
-            let _ = magnitude;
             slots.push(TruthSlot {
                 unit,
                 index,
-                kind: kind.0,
+                kind,
                 profile: profile_code(&f.profile),
                 onset_s: f.onset_s,
-                magnitude: kind.1,
+                magnitude,
             });
         }
         mapping::fault_truth((t * 1e6).round() as u64, &slots)
