@@ -171,29 +171,14 @@ impl FaultEstimator for HighGainObserver {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use mavftc_sitl::{Airframe, SurfaceVec};
+    use mavftc_sitl::Airframe;
 
     #[test]
     fn estimates_a_step_fault_and_refuses_non_hurwitz() {
         let model = ControlModel::from_airframe(&Airframe::cao2019());
         let mut o = HighGainObserver::new(model, &HighGainParams::default()).unwrap();
         let f = Vec3::new(0.5, -0.3, 0.2);
-        let mut x = Vec3::new(0.1, 0.0, -0.1);
-        let u = SurfaceVec::zeros();
-        let dt = 1e-3;
-        let mut est = Estimate::default();
-        for k in 0..2000 {
-            est = o.step(
-                &Sample {
-                    t_s: k as f64 * dt,
-                    gyro_rad_s: x,
-                    surfaces_rad: u,
-                },
-                dt,
-            );
-            let ff = if k >= 500 { f } else { Vec3::zeros() };
-            x += (model.rhs(&x, &u) + ff) * dt;
-        }
+        let est = crate::estimate::fly_model_with_fault(&mut o, &model, f, 500, 2000);
         assert!((est.fault_rad_s2 - f).norm() < 1e-2, "{}", est.fault_rad_s2);
         assert!(HighGainObserver::new(
             model,

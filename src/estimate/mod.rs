@@ -46,3 +46,33 @@ pub trait FaultEstimator: Send {
     /// Advance to `sample` (taken `dt_s` seconds after the previous one).
     fn step(&mut self, sample: &Sample, dt_s: f64) -> Estimate;
 }
+
+/// Test helper shared by the estimators' tests: fly the control-oriented model itself
+/// (forward Euler at 1 ms, zero surfaces) with the additive fault `f` switched on at step
+/// `onset_step`, feeding `est`; returns the last estimate.
+#[cfg(test)]
+pub(crate) fn fly_model_with_fault(
+    est: &mut dyn FaultEstimator,
+    model: &crate::model::ControlModel,
+    f: Vec3,
+    onset_step: usize,
+    steps: usize,
+) -> Estimate {
+    let mut x = Vec3::new(0.1, 0.0, -0.1);
+    let u = SurfaceVec::zeros();
+    let dt = 1e-3;
+    let mut out = Estimate::default();
+    for k in 0..steps {
+        out = est.step(
+            &Sample {
+                t_s: k as f64 * dt,
+                gyro_rad_s: x,
+                surfaces_rad: u,
+            },
+            dt,
+        );
+        let fk = if k >= onset_step { f } else { Vec3::zeros() };
+        x += (model.rhs(&x, &u) + fk) * dt;
+    }
+    out
+}

@@ -265,21 +265,7 @@ mod tests {
         let mut o = observer(&params);
         let model = ControlModel::from_airframe(&Airframe::cao2019());
         let f = Vec3::new(0.5, -0.3, 0.2);
-        let mut x = Vec3::new(0.1, 0.0, -0.1);
-        let u = SurfaceVec::zeros();
-        let dt = 1e-3;
-        let mut est = Estimate::default();
-        for k in 0..20_000 {
-            est = o.step(
-                &Sample {
-                    t_s: k as f64 * dt,
-                    gyro_rad_s: x,
-                    surfaces_rad: u,
-                },
-                dt,
-            );
-            x += (model.rhs(&x, &u) + f) * dt;
-        }
+        let est = crate::estimate::fly_model_with_fault(&mut o, &model, f, 0, 20_000);
         assert!((est.fault_rad_s2 - f).norm() < 1e-2, "{}", est.fault_rad_s2);
     }
 
