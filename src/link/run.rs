@@ -1,17 +1,26 @@
 //! The async edge loops: read bytes → frames → domain messages → a sans-IO core → frames
 //! out. One task, `tokio::select!` over the link, a 100 Hz tick and the shutdown signal.
 //!
+//! The companion loop gives the setpoint path priority: a `SET_ATTITUDE_TARGET` produced by
+//! a datagram is sent before anything else, straight after that datagram is processed; every
+//! other output (reports, STATUSTEXT, commands) waits in a bounded queue and goes out one
+//! message per loop turn when no input is pending (`biased` select: input first). The time
+//! from a datagram's `recv` returning to its setpoint's `send` returning is recorded in a
+//! [`LatencyHistogram`] and reported in the [`RunSummary`].
+//!
 //! Input: an [`Address`]; output: a [`RunSummary`] (messages in/out, bad frames, counters,
 //! events). Clocks are read here (tokio's monotonic `Instant`) and passed in as `now_s`.
 
 use super::companion::{Companion, Counters, Event, OutputMode};
 use super::dialect::MavMessage;
 use super::frame::{encode, FrameParser, FrameStats};
+use super::latency::{LatencyHistogram, LatencySummary};
 use super::mapping;
 use super::transport::{Address, Link};
 use crate::config::Config;
 use mavftc_sitl::Airframe;
 use mavlink_core::MavHeader;
+use std::collections::VecDeque;
 use std::future::Future;
 use std::sync::atomic::{AtomicU64, AtomicU8, Ordering};
 use std::sync::Arc;
@@ -41,6 +50,13 @@ pub struct RunSummary {
     pub unsent_no_peer_bytes: u64,
     pub autopilot: Option<String>,
     pub final_state: String,
+    /// Datagram received → its setpoint sent, measured in this process (µs).
+    pub setpoint_latency: LatencySummary,
+    /// Datagram received → its setpoint encoded and about to be sent (µs): the part of
+    /// `setpoint_latency` that is ours rather than the operating system's `send`.
+    pub setpoint_ready_latency: LatencySummary,
+    /// Reports dropped because the low-priority output queue was full (counted, never silent).
+    pub reports_dropped: u64,
     #[serde(skip)]
     pub events: Vec<Event>,
 }
@@ -65,6 +81,24 @@ impl RunSummary {
             "  stream requests accepted {} refused {}",
             c.interval_acks_accepted, c.interval_acks_refused
         );
+        let l = &self.setpoint_latency;
+        if l.count > 0 {
+            eprintln!(
+                "  setpoint latency (datagram in → setpoint out, in process): p50 {:.0} µs, p99 {:.0} µs, max {:.0} µs over {}",
+                l.p50_us, l.p99_us, l.max_us, l.count
+            );
+            let r = &self.setpoint_ready_latency;
+            eprintln!(
+                "    of which before the send call: p50 {:.0} µs, p99 {:.0} µs",
+                r.p50_us, r.p99_us
+            );
+        }
+        if self.reports_dropped > 0 {
+            eprintln!(
+                "  reports dropped (output queue full): {}",
+                self.reports_dropped
+            );
+        }
         eprintln!("  final supervisor state: {}", self.final_state);
         for e in &self.events {
             eprintln!("  [{:8.3} s] {}", e.t_s, e.text);
@@ -92,26 +126,31 @@ impl Default for Sender {
 }
 
 impl Sender {
+    /// Encode and send one message.
+    pub async fn send_one(&mut self, link: &mut Link, ids: (u8, u8), m: &MavMessage) {
+        self.buf.clear();
+        encode(
+            MavHeader {
+                system_id: ids.0 as u32,
+                component_id: ids.1,
+                sequence: self.seq,
+            },
+            m,
+            &mut self.buf,
+        );
+        self.seq = self.seq.wrapping_add(1);
+        match link.send(&self.buf).await {
+            Ok(()) => self.sent += 1,
+            Err(e) => {
+                self.errors += 1;
+                tracing::debug!("send failed: {e}");
+            }
+        }
+    }
+
     pub async fn flush(&mut self, link: &mut Link, ids: (u8, u8), msgs: &mut Vec<MavMessage>) {
         for m in msgs.drain(..) {
-            self.buf.clear();
-            encode(
-                MavHeader {
-                    system_id: ids.0 as u32,
-                    component_id: ids.1,
-                    sequence: self.seq,
-                },
-                &m,
-                &mut self.buf,
-            );
-            self.seq = self.seq.wrapping_add(1);
-            match link.send(&self.buf).await {
-                Ok(()) => self.sent += 1,
-                Err(e) => {
-                    self.errors += 1;
-                    tracing::debug!("send failed: {e}");
-                }
-            }
+            self.send_one(link, ids, &m).await;
         }
     }
 }
@@ -137,9 +176,15 @@ pub async fn run_companion(
     let t0 = Instant::now();
     let mut tick = tokio::time::interval(Duration::from_millis(10));
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    let mut low: VecDeque<MavMessage> = VecDeque::with_capacity(LOW_QUEUE_CAP);
+    let mut reports_dropped = 0u64;
+    let mut latency = LatencyHistogram::new();
+    let mut ready = LatencyHistogram::new();
     tokio::pin!(shutdown);
     loop {
         tokio::select! {
+            biased;
+            _ = &mut shutdown => break,
             r = link.recv(&mut buf) => {
                 let n = match r {
                     Ok(n) => n,
@@ -149,6 +194,7 @@ pub async fn run_companion(
                         continue;
                     }
                 };
+                let rx = std::time::Instant::now();
                 let now = t0.elapsed().as_secs_f64();
                 parser.push(&buf[..n]);
                 while let Some((h, msg, _)) = parser.next_frame() {
@@ -172,7 +218,21 @@ pub async fn run_companion(
                     }
                 }
                 let ids = comp.header_ids();
-                sender.flush(&mut link, ids, &mut out).await;
+                let mut setpoint = false;
+                for m in out.drain(..) {
+                    if matches!(m, MavMessage::SET_ATTITUDE_TARGET(_)) {
+                        if !setpoint {
+                            ready.record_s(rx.elapsed().as_secs_f64());
+                        }
+                        sender.send_one(&mut link, ids, &m).await;
+                        setpoint = true;
+                    } else {
+                        queue_low(&mut low, m, &mut reports_dropped);
+                    }
+                }
+                if setpoint {
+                    latency.record_s(rx.elapsed().as_secs_f64());
+                }
             }
             _ = tick.tick() => {
                 comp.on_tick(t0.elapsed().as_secs_f64(), &mut out);
@@ -180,11 +240,22 @@ pub async fn run_companion(
                     l.state.store(comp.supervisor_state() as u8, Ordering::Relaxed);
                     l.fault_mrad_s2.store((comp.fault_estimate().norm() * 1e3) as u64, Ordering::Relaxed);
                 }
-                let ids = comp.header_ids();
-                sender.flush(&mut link, ids, &mut out).await;
+                for m in out.drain(..) {
+                    queue_low(&mut low, m, &mut reports_dropped);
+                }
             }
-            _ = &mut shutdown => break,
+            _ = std::future::ready(()), if !low.is_empty() => {
+                if let Some(m) = low.pop_front() {
+                    let ids = comp.header_ids();
+                    sender.send_one(&mut link, ids, &m).await;
+                }
+            }
         }
+    }
+    // Whatever is still queued goes out before the summary (a clean end loses nothing).
+    let ids = comp.header_ids();
+    for m in low.drain(..) {
+        sender.send_one(&mut link, ids, &m).await;
     }
     Ok(RunSummary {
         messages_in,
@@ -197,8 +268,24 @@ pub async fn run_companion(
             .autopilot()
             .map(|(s, c, k)| format!("{k:?} sys {s} comp {c}")),
         final_state: format!("{:?}", comp.supervisor_state()),
+        setpoint_latency: latency.summary(),
+        setpoint_ready_latency: ready.summary(),
+        reports_dropped,
         events: std::mem::take(&mut comp.events),
     })
+}
+
+/// Capacity of the companion's low-priority output queue (messages). At the default report
+/// rate one tick produces about a dozen messages, so this is seconds of backlog on a slow link.
+pub const LOW_QUEUE_CAP: usize = 1024;
+
+/// Queue a low-priority message; when full, the oldest is dropped and counted.
+fn queue_low(q: &mut VecDeque<MavMessage>, m: MavMessage, dropped: &mut u64) {
+    if q.len() >= LOW_QUEUE_CAP {
+        q.pop_front();
+        *dropped += 1;
+    }
+    q.push_back(m);
 }
 
 use super::sitl_face::{SitlAutopilot, SitlOptions, PHYSICS_DT_S};
