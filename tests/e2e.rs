@@ -5,6 +5,9 @@
 //! 2. The demo's two flights (in one process, real UDP): a stuck elevator is detected and
 //!    blamed on the right surface, and in `rates` mode the companion lowers the SITL's
 //!    rate-tracking RMSE on the axes the fault disturbs (the ratio is printed).
+//! 3. Lockstep (`mavftc sitl --lockstep` and `mavftc run --mode rates`, separate processes),
+//!    twice with the demo scenario: the two flights are bit-identical and no sample waits out
+//!    the lockstep timeout; the speed is printed.
 
 use std::process::Command;
 
@@ -124,4 +127,73 @@ fn stuck_elevator_detected_and_rates_mode_lowers_tracking_error() {
         "ratio {:?}",
         r.rmse_ratio
     );
+}
+
+/// One lockstep flight: SITL and companion as separate processes; returns the SITL summary.
+fn lockstep_flight(tag: &str, sim_s: f64) -> serde_json::Value {
+    let dir = std::env::temp_dir().join(format!("mavftc-e2e-lock-{}-{tag}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let port = free_udp_port();
+    let scenario = concat!(env!("CARGO_MANIFEST_DIR"), "/sitl/scenarios/demo.toml");
+    let mut sitl = Command::new(bin())
+        .args([
+            "sitl",
+            "--listen",
+            &format!("udpin:127.0.0.1:{port}"),
+            "--lockstep",
+            "--duration",
+            &sim_s.to_string(),
+            "--seed",
+            "5",
+            "--scenario",
+            scenario,
+        ])
+        .arg("--summary-json")
+        .arg(dir.join("sitl.json"))
+        .spawn()
+        .unwrap();
+    let mut comp = Command::new(bin())
+        .args([
+            "run",
+            "--connect",
+            &format!("udpout:127.0.0.1:{port}"),
+            "--mode",
+            "rates",
+            "--set",
+            "companion.engage=true",
+            "--set",
+            "companion.reference_from_boot=true",
+        ])
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let st = sitl.wait().unwrap();
+    let _ = comp.kill();
+    let _ = comp.wait();
+    assert!(st.success());
+    serde_json::from_str(&std::fs::read_to_string(dir.join("sitl.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn lockstep_flights_are_bit_identical() {
+    let sim_s = 20.0;
+    let a = lockstep_flight("a", sim_s);
+    let b = lockstep_flight("b", sim_s);
+    for s in [&a, &b] {
+        eprintln!(
+            "lockstep {sim_s} s: {:.2} s wall ({:.0}x real time), setpoints {}, timeouts {}, rate RMSE {}",
+            s["wall_time_s"].as_f64().unwrap(),
+            sim_s / s["wall_time_s"].as_f64().unwrap(),
+            s["setpoints_received"],
+            s["lockstep_timeouts"],
+            s["track_rmse_rad_s"]
+        );
+        assert_eq!(s["lockstep_timeouts"].as_u64(), Some(0), "{s}");
+        assert!((s["sim_time_s"].as_f64().unwrap() - sim_s).abs() < 1e-6);
+    }
+    // Physics, setpoints and tracking agree to the bit (wall time and the companion's
+    // wall-clock-paced reports may differ).
+    assert_eq!(a["setpoints_received"], b["setpoints_received"]);
+    assert_eq!(a["track_rmse_rad_s"], b["track_rmse_rad_s"]);
+    assert_eq!(a["sim_time_s"], b["sim_time_s"]);
 }

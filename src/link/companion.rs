@@ -562,28 +562,30 @@ impl Companion {
                 self.setpoint_in_force = self.autopilot_target.map(|t| t.1).unwrap_or(y);
             }
             OutputMode::Rates => {
+                // A mode request goes out before the setpoint it accompanies, so that a
+                // lockstep SITL sees both at the same step.
+                self.maybe_engage(now_s, time_us, out);
                 out.push(mapping::set_rates(
-                    self.boot_ms(now_s),
+                    sample_ms(time_us),
                     self.target(),
                     &self.setpoint,
                 ));
                 self.counters.setpoints_sent += 1;
                 self.setpoint_in_force = self.setpoint;
-                self.maybe_engage(now_s, time_us, out);
             }
             OutputMode::Attitude => {
                 if let Some((_, e)) = self.attitude {
                     let q = quat_from_euler(&e)
                         * UnitQuaternion::from_scaled_axis(self.setpoint * self.p.attitude_lead_s);
                     let qq = q.into_inner();
+                    self.maybe_engage(now_s, time_us, out);
                     out.push(mapping::set_attitude(
-                        self.boot_ms(now_s),
+                        sample_ms(time_us),
                         self.target(),
                         [qq.w as f32, qq.i as f32, qq.j as f32, qq.k as f32],
                     ));
                     self.counters.setpoints_sent += 1;
                     self.setpoint_in_force = self.setpoint;
-                    self.maybe_engage(now_s, time_us, out);
                 }
             }
         }
@@ -829,6 +831,13 @@ pub fn describe(af: &Airframe, element: Option<Element>, class: Option<String>) 
         Some(c) => format!("{c} {el}"),
         None => el,
     }
+}
+
+/// `time_boot_ms` of a setpoint: the autopilot's time (ms) of the gyro sample it was computed
+/// from, so that a receiver can tell which sample a setpoint answers (our lockstep SITL waits
+/// on it; PX4 and ArduPilot ignore the field of SET_ATTITUDE_TARGET).
+fn sample_ms(time_us: u64) -> u32 {
+    (time_us / 1000) as u32
 }
 
 #[cfg(test)]

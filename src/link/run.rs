@@ -1,9 +1,9 @@
 //! The async edge loops: read bytes → frames → domain messages → a sans-IO core → frames
 //! out. One task, `tokio::select!` over the link, a 100 Hz tick and the shutdown signal.
 //!
-//! The companion loop gives the setpoint path priority: a `SET_ATTITUDE_TARGET` produced by
-//! a datagram is sent before anything else, straight after that datagram is processed; every
-//! other output (reports, STATUSTEXT, commands) waits in a bounded queue and goes out one
+//! The companion loop gives the setpoint path priority: what a datagram produces for the
+//! vehicle (`SET_ATTITUDE_TARGET`, `COMMAND_LONG`, in the order produced) is sent before
+//! anything else, straight after that datagram is processed; every other output (reports, STATUSTEXT, commands) waits in a bounded queue and goes out one
 //! message per loop turn when no input is pending (`biased` select: input first). The time
 //! from a datagram's `recv` returning to its setpoint's `send` returning is recorded in a
 //! [`LatencyHistogram`] and reported in the [`RunSummary`].
@@ -153,7 +153,57 @@ impl Sender {
             self.send_one(link, ids, &m).await;
         }
     }
+
+    /// Send `msgs` packed several frames to a datagram (at most [`PACK_BYTES`] each), as PX4
+    /// and mavlink-router do on UDP: one system call per step instead of one per message.
+    pub async fn flush_packed(
+        &mut self,
+        link: &mut Link,
+        ids: (u8, u8),
+        msgs: &mut Vec<MavMessage>,
+    ) {
+        self.buf.clear();
+        let mut frames = 0u64;
+        let mut frame = Vec::with_capacity(300);
+        for m in msgs.drain(..) {
+            frame.clear();
+            encode(
+                MavHeader {
+                    system_id: ids.0 as u32,
+                    component_id: ids.1,
+                    sequence: self.seq,
+                },
+                &m,
+                &mut frame,
+            );
+            self.seq = self.seq.wrapping_add(1);
+            if !self.buf.is_empty() && self.buf.len() + frame.len() > PACK_BYTES {
+                self.send_buf(link, frames).await;
+                frames = 0;
+            }
+            self.buf.extend_from_slice(&frame);
+            frames += 1;
+        }
+        if frames > 0 {
+            self.send_buf(link, frames).await;
+        }
+    }
+
+    async fn send_buf(&mut self, link: &mut Link, frames: u64) {
+        match link.send(&self.buf).await {
+            Ok(()) => self.sent += frames,
+            Err(e) => {
+                self.errors += frames;
+                tracing::debug!("send failed: {e}");
+            }
+        }
+        self.buf.clear();
+    }
 }
+
+/// Largest datagram [`Sender::flush_packed`] builds (bytes): under a 1500-byte Ethernet MTU
+/// with IP and UDP headers.
+pub const PACK_BYTES: usize = 1400;
 
 /// Run the companion until `shutdown` completes.
 pub async fn run_companion(
@@ -220,12 +270,12 @@ pub async fn run_companion(
                 let ids = comp.header_ids();
                 let mut setpoint = false;
                 for m in out.drain(..) {
-                    if matches!(m, MavMessage::SET_ATTITUDE_TARGET(_)) {
-                        if !setpoint {
+                    if matches!(m, MavMessage::SET_ATTITUDE_TARGET(_) | MavMessage::COMMAND_LONG(_)) {
+                        if !setpoint && matches!(m, MavMessage::SET_ATTITUDE_TARGET(_)) {
                             ready.record_s(rx.elapsed().as_secs_f64());
                         }
                         sender.send_one(&mut link, ids, &m).await;
-                        setpoint = true;
+                        setpoint |= matches!(m, MavMessage::SET_ATTITUDE_TARGET(_));
                     } else {
                         queue_low(&mut low, m, &mut reports_dropped);
                     }
@@ -380,19 +430,40 @@ pub async fn run_sitl(
             ap.step(&mut out);
             let imu = ap.streams_due(&mut out);
             if imu && pace == Pace::Lockstep {
-                ap.lockstep_waiting = true;
+                ap.begin_lockstep_wait();
             }
         }
-        sender.flush(&mut link, ids, &mut out).await;
+        sender.flush_packed(&mut link, ids, &mut out).await;
         if let Some(l) = &live {
             l.sim_us.store((ap.t_s() * 1e6) as u64, Ordering::Relaxed);
             l.sitl_mode.store(ap.mode() as u8, Ordering::Relaxed);
         }
-        // Read what is there (non-blocking in lockstep free-run; bounded wait otherwise).
+        // Read what is there (non-blocking in lockstep free-run; bounded wait otherwise). An
+        // IMU sample sent by the steps just taken starts a lockstep wait here.
+        let wait = if pace == Pace::Lockstep && ap.lockstep_waiting {
+            Some(LOCKSTEP_TIMEOUT)
+        } else {
+            wait
+        };
         let deadline = wait.map(|w| Instant::now() + w);
         loop {
+            let spin = pace == Pace::Lockstep && ap.lockstep_waiting && link.can_try_recv();
             let recv = async {
                 match deadline {
+                    // Lockstep: poll for the companion's answer instead of sleeping on it (a
+                    // sleeping thread costs a wake-up per sample; lockstep is a batch mode
+                    // that may use a core). Yielding lets `shutdown` be polled.
+                    Some(d) if spin => loop {
+                        match link.try_recv(&mut buf) {
+                            Ok(Some(n)) => break Some(Ok(n)),
+                            Err(e) => break Some(Err(e)),
+                            Ok(None) => {}
+                        }
+                        if Instant::now() >= d {
+                            break None;
+                        }
+                        tokio::task::yield_now().await;
+                    },
                     Some(d) => tokio::time::timeout_at(d, link.recv(&mut buf)).await.ok(),
                     None => tokio::time::timeout(Duration::from_micros(0), link.recv(&mut buf))
                         .await
@@ -425,7 +496,7 @@ pub async fn run_sitl(
                     }
                 }
             }
-            sender.flush(&mut link, ids, &mut out).await;
+            sender.flush_packed(&mut link, ids, &mut out).await;
             if pace == Pace::Lockstep && !ap.lockstep_waiting {
                 break;
             }

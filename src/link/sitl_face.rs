@@ -206,6 +206,11 @@ pub struct SitlAutopilot {
     /// Tracking error of the rate loop's reference (the scripted profile) after t = 2 s.
     pub track: TrackStats,
     pub lockstep_waiting: bool,
+    /// Lockstep: the time (ms since boot, as in HIGHRES_IMU.time_usec / 1000) of the IMU
+    /// sample being waited on. Only a SET_ATTITUDE_TARGET whose `time_boot_ms` equals it (the
+    /// companion stamps each setpoint with the time of the sample it was computed from)
+    /// releases the wait; others are applied but do not release it.
+    pub lockstep_sample_ms: u32,
     /// (system, component) of the sender of the message being handled (ACK target).
     pub sender: (u8, u8),
     pub setpoints_received: u64,
@@ -291,6 +296,7 @@ impl SitlAutopilot {
             params,
             track: TrackStats::default(),
             lockstep_waiting: false,
+            lockstep_sample_ms: 0,
             sender: (0, 0),
             setpoints_received: 0,
             trace: Vec::new(),
@@ -379,8 +385,15 @@ impl SitlAutopilot {
         self.sim.step(&self.cmd, PHYSICS_DT_S);
     }
 
+    /// Time since boot (ms), truncated from the same µs value the HIGHRES_IMU stream carries.
     fn boot_ms(&self) -> u32 {
-        (self.t_s() * 1e3) as u32
+        ((self.t_s() * 1e6).round() as u64 / 1000) as u32
+    }
+
+    /// Start a lockstep wait for the IMU sample just sent (at the current time).
+    pub fn begin_lockstep_wait(&mut self) {
+        self.lockstep_waiting = true;
+        self.lockstep_sample_ms = self.boot_ms();
     }
 
     /// Whether the SITL has ever received a setpoint (lockstep starts on the first one).
@@ -789,11 +802,16 @@ impl SitlAutopilot {
                 c => self.ack(c, ids::RESULT_UNSUPPORTED, out),
             },
             Inbound::SetAttitudeTarget {
-                rates_rad_s, quat, ..
+                time_us,
+                rates_rad_s,
+                quat,
+                ..
             } => {
                 self.last_setpoint_s = self.t_s();
                 self.setpoints_received += 1;
-                self.lockstep_waiting = false;
+                if self.lockstep_waiting && (*time_us / 1000) as u32 == self.lockstep_sample_ms {
+                    self.lockstep_waiting = false;
+                }
                 if let Some(r) = rates_rad_s {
                     self.offboard_rates = Some(*r);
                     self.offboard_att = None;

@@ -207,6 +207,56 @@ impl Link {
         }
     }
 
+    /// Receive without waiting: `Ok(None)` when nothing is there (or for serial, which has
+    /// no non-blocking read here; callers then fall back to [`Link::recv`]). UDP peers are
+    /// recorded as in `recv`.
+    pub fn try_recv(&mut self, buf: &mut [u8]) -> io::Result<Option<usize>> {
+        match &mut self.kind {
+            Kind::Udp {
+                sock,
+                peers,
+                fixed,
+                last_from,
+            } => loop {
+                let (n, from) = match sock.try_recv_from(buf) {
+                    Ok(v) => v,
+                    Err(e) if e.kind() == io::ErrorKind::WouldBlock => return Ok(None),
+                    Err(e) => return Err(e),
+                };
+                *last_from = Some(from);
+                if *fixed {
+                    if !peers.contains(&from) {
+                        continue;
+                    }
+                } else if !peers.contains(&from) {
+                    if peers.len() >= 16 {
+                        peers.remove(0);
+                    }
+                    peers.push(from);
+                }
+                return Ok(Some(n));
+            },
+            Kind::TcpIn {
+                stream: Some(s), ..
+            }
+            | Kind::TcpOut { stream: s } => match s.try_read(buf) {
+                Ok(0) => Ok(None),
+                Ok(n) => Ok(Some(n)),
+                Err(e) if e.kind() == io::ErrorKind::WouldBlock => Ok(None),
+                Err(e) => Err(e),
+            },
+            _ => Ok(None),
+        }
+    }
+
+    /// Whether [`Link::try_recv`] can see data on this link (UDP and TCP, not serial).
+    pub fn can_try_recv(&self) -> bool {
+        !matches!(
+            self.kind,
+            Kind::Serial { .. } | Kind::TcpIn { stream: None, .. }
+        )
+    }
+
     /// udpin only: send bytes to every peer except the sender of the last datagram
     /// (MAVLink routing between a GCS and a companion on one port, as autopilots forward).
     pub async fn forward_to_others(&mut self, bytes: &[u8]) -> io::Result<()> {
