@@ -254,7 +254,16 @@ pub async fn run(
             .filter_map(|e| e.element)
             .last()
             .map(|el| crate::link::companion::describe(af, Some(el), None));
-        let detected_s = det.and_then(|e| e.sample_t_s);
+        // Detected: the companion's first fault declaration in the window (which includes a
+        // fault of another unit declared while the first is still being handled), else the
+        // supervisor's first move away from NOMINAL.
+        let declared = own
+            .companion
+            .detections
+            .iter()
+            .find(|d| d.sample_t_s >= f.onset_s && d.sample_t_s < next)
+            .map(|d| d.sample_t_s);
+        let detected_s = declared.or(det.and_then(|e| e.sample_t_s));
         faults.push(FaultReport {
             fault: fault_name(af, f),
             onset_s: f.onset_s,

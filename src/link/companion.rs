@@ -16,6 +16,9 @@
 //!    `f_cl` from the gyro and the rate setpoint in force, and seed 000's law (eq. 23/25) on
 //!    this model gives the corrected setpoint
 //!    `x_sp = x + τ (ẋ_r − λ1 e − λ2 ∫e − f̂_cl − u_rc)`, limited to ±`max_rate_rad_s`.
+//!    The rate loop uses the gyro corrected by the diagnoser's gyro-bias estimate on an axis
+//!    it has declared faulty (`x = y − b̂`); the observers and the diagnoser see the raw gyro
+//!    (the bias estimator needs it).
 //!    In `monitor` the reference is the autopilot's own ATTITUDE_TARGET rates and nothing is
 //!    sent; in `rates`/`attitude` the reference is the configured source (scripted seed-000
 //!    profile or attitude hold, started at engagement) and the setpoint is sent at once.
@@ -82,6 +85,21 @@ struct StreamRequest {
     acked: Option<bool>,
 }
 
+/// A fault declaration: the diagnoser's first detection after NOMINAL, or a fault of another
+/// unit (gyro vs surfaces) detected while an earlier one is still being handled.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Detection {
+    /// Autopilot time of the gyro sample at which it was declared (s).
+    pub sample_t_s: f64,
+    /// What was blamed at that sample (e.g. `Stuck elevator_left`, `GyroBias gyro q`).
+    pub blamed: String,
+    /// FTC_FAULT_FLAGS bits at that sample.
+    pub flags: u32,
+}
+
+/// Most [`Detection`]s kept (later ones are counted in `faults_declared` only).
+pub const MAX_DETECTIONS: usize = 256;
+
 /// Events worth a line in the run summary.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Event {
@@ -135,6 +153,11 @@ pub struct Companion {
     t_us: u64,
     boot_s: f64,
     prev_detected: bool,
+    /// Units declared since the last NOMINAL: `flags::ACTUATOR` for the moment side (surface
+    /// or unisolated moment), `flags::GYRO` for the gyro.
+    declared_units: u32,
+    /// Fault declarations (at most [`MAX_DETECTIONS`]).
+    pub detections: Vec<Detection>,
     prev_element: Option<Element>,
     engage_sent: bool,
     /// Diagnosis starts at this sample time (µs) after a start or reset.
@@ -207,6 +230,8 @@ impl Companion {
             t_us: 0,
             boot_s: f64::NAN,
             prev_detected: false,
+            declared_units: 0,
+            detections: Vec::new(),
             prev_element: None,
             engage_sent: false,
             warm_until_us: None,
@@ -524,10 +549,7 @@ impl Companion {
                     element: self.diag.element,
                 });
             }
-            if self.diag.detected && !self.prev_detected {
-                self.counters.faults_declared += 1;
-            }
-            self.prev_detected = self.diag.detected;
+            self.declare(now_s, time_us, out);
         }
         // 3. Rate-loop FTC.
         let engaged = self.mode != OutputMode::Monitor;
@@ -536,15 +558,21 @@ impl Companion {
             self.hold_attitude = self.attitude.map(|a| quat_from_euler(&a.1));
         }
         self.reference = self.reference_at(time_us);
+        // Rates for the loop: the gyro less the bias of an axis declared faulty.
+        let x = if self.diag.flags & flags::GYRO != 0 {
+            y - self.diag.gyro_bias_rad_s
+        } else {
+            y
+        };
         let sample = Sample {
             t_s: time_us as f64 * 1e-6,
-            gyro_rad_s: y,
+            gyro_rad_s: x,
             surfaces_rad: vec3_to_surfaces(&self.setpoint_in_force),
         };
         let est_cl = self.loop_obs.step(&sample, dt);
         let terms = self
             .loop_ctrl
-            .step(&self.reference, &y, &est_cl, dt, &Vec3::zeros());
+            .step(&self.reference, &x, &est_cl, dt, &Vec3::zeros());
         let a = PseudoInverse.allocate(
             &terms.virtual_rad_s2,
             self.loop_model.b(),
@@ -588,6 +616,53 @@ impl Companion {
                     self.setpoint_in_force = self.setpoint;
                 }
             }
+        }
+    }
+
+    /// Count a declaration: the first detection after NOMINAL, or while a fault is being
+    /// handled, a fault of a unit (gyro / surfaces) not declared yet, which is also announced
+    /// by STATUSTEXT (the supervisor makes no transition for it).
+    fn declare(&mut self, now_s: f64, time_us: u64, out: &mut Vec<MavMessage>) {
+        // Two units: the moment side (a surface, or a moment not isolated to one) and the gyro.
+        // A verdict moving between ACTUATOR and ADDITIVE is isolation settling, not a new fault.
+        const MOMENT: u32 = flags::ACTUATOR;
+        if self.supervisor_state() == SupervisorState::Nominal && !self.diag.detected {
+            self.declared_units = 0;
+        }
+        let mut units = self.diag.flags & flags::GYRO;
+        if self.diag.flags & (flags::ACTUATOR | flags::ADDITIVE) != 0 {
+            units |= MOMENT;
+        }
+        let fresh = self.diag.detected && !self.prev_detected;
+        let another = self.diag.detected && self.prev_detected && units & !self.declared_units != 0;
+        self.prev_detected = self.diag.detected;
+        if !(fresh || another) {
+            if self.diag.detected {
+                self.declared_units |= units;
+            }
+            return;
+        }
+        self.declared_units |= units;
+        self.counters.faults_declared += 1;
+        let blamed = describe(
+            &self.airframe,
+            self.diag.element,
+            self.diag.class.map(|c| format!("{c:?}")),
+        );
+        if another {
+            self.text(
+                now_s,
+                2,
+                format!("FTC new fault while handling another: {blamed}"),
+                out,
+            );
+        }
+        if self.detections.len() < MAX_DETECTIONS {
+            self.detections.push(Detection {
+                sample_t_s: time_us as f64 * 1e-6,
+                blamed,
+                flags: self.diag.flags,
+            });
         }
     }
 

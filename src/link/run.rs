@@ -11,7 +11,7 @@
 //! Input: an [`Address`]; output: a [`RunSummary`] (messages in/out, bad frames, counters,
 //! events). Clocks are read here (tokio's monotonic `Instant`) and passed in as `now_s`.
 
-use super::companion::{Companion, Counters, Event, OutputMode};
+use super::companion::{Companion, Counters, Detection, Event, OutputMode};
 use super::dialect::MavMessage;
 use super::frame::{encode, FrameParser, FrameStats};
 use super::latency::{LatencyHistogram, LatencySummary};
@@ -57,6 +57,8 @@ pub struct RunSummary {
     pub setpoint_ready_latency: LatencySummary,
     /// Reports dropped because the low-priority output queue was full (counted, never silent).
     pub reports_dropped: u64,
+    /// Fault declarations with the sample time at which each was made.
+    pub detections: Vec<Detection>,
     #[serde(skip)]
     pub events: Vec<Event>,
 }
@@ -97,6 +99,12 @@ impl RunSummary {
             eprintln!(
                 "  reports dropped (output queue full): {}",
                 self.reports_dropped
+            );
+        }
+        for d in &self.detections {
+            eprintln!(
+                "  fault declared at sample t = {:.3} s: {}",
+                d.sample_t_s, d.blamed
             );
         }
         eprintln!("  final supervisor state: {}", self.final_state);
@@ -321,6 +329,7 @@ pub async fn run_companion(
         setpoint_latency: latency.summary(),
         setpoint_ready_latency: ready.summary(),
         reports_dropped,
+        detections: std::mem::take(&mut comp.detections),
         events: std::mem::take(&mut comp.events),
     })
 }
