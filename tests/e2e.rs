@@ -5,7 +5,12 @@
 //! 2. The demo's two flights (in one process, real UDP): a stuck elevator is detected and
 //!    blamed on the right surface, and in `rates` mode the companion lowers the SITL's
 //!    rate-tracking RMSE on the axes the fault disturbs (the ratio is printed).
-//! 3. Lockstep (`mavftc sitl --lockstep` and `mavftc run --mode rates`, separate processes),
+//! 3. Every fault kind of the SITL's library, injected over the wire with
+//!    `MAV_CMD_INJECT_FAILURE` by this test acting as a GCS on the SITL's port, while
+//!    `mavftc run` (monitor mode, separate process) watches: each is detected; the delay from
+//!    the onset that the SITL reports in FTC_FAULT_TRUTH to the companion's declaration is
+//!    printed.
+//! 4. Lockstep (`mavftc sitl --lockstep` and `mavftc run --mode rates`, separate processes),
 //!    twice with the demo scenario: the two flights are bit-identical and no sample waits out
 //!    the lockstep timeout; the speed is printed.
 
@@ -196,4 +201,163 @@ fn lockstep_flights_are_bit_identical() {
     assert_eq!(a["setpoints_received"], b["setpoints_received"]);
     assert_eq!(a["track_rmse_rad_s"], b["track_rmse_rad_s"]);
     assert_eq!(a["sim_time_s"], b["sim_time_s"]);
+}
+
+/// A GCS on the SITL's UDP port: follows the simulation time from HIGHRES_IMU, sends
+/// `MAV_CMD_INJECT_FAILURE(unit, type, instance)` once t ≥ `at_s`, and returns
+/// (ACK result, onset reported in FTC_FAULT_TRUTH) when the SITL stops sending.
+fn gcs_inject(
+    port: u16,
+    at_s: f64,
+    unit: f32,
+    ty: f32,
+    instance: f32,
+) -> (Option<u8>, Option<f64>) {
+    use mavftc::link::dialect::MavMessage;
+    use mavftc::link::frame::{encode, FrameParser};
+    use mavftc::link::mapping;
+    let sock = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    sock.set_read_timeout(Some(std::time::Duration::from_millis(20)))
+        .unwrap();
+    let peer = format!("127.0.0.1:{port}");
+    let mut seq = 0u8;
+    let mut send = |m: &MavMessage| {
+        let mut v = Vec::new();
+        encode(
+            mavlink_core::MavHeader {
+                system_id: 255,
+                component_id: 190,
+                sequence: seq,
+            },
+            m,
+            &mut v,
+        );
+        seq = seq.wrapping_add(1);
+        let _ = sock.send_to(&v, &peer);
+    };
+    let mut parser = FrameParser::new();
+    let mut buf = [0u8; 4096];
+    let (mut sent, mut ack, mut onset) = (false, None, None);
+    let mut last_rx = std::time::Instant::now();
+    let mut last_hb = std::time::Instant::now() - std::time::Duration::from_secs(2);
+    let mut t_s = 0.0;
+    while last_rx.elapsed() < std::time::Duration::from_secs(2) {
+        if last_hb.elapsed() >= std::time::Duration::from_millis(500) {
+            send(&mapping::companion_heartbeat());
+            last_hb = std::time::Instant::now();
+        }
+        if !sent && t_s >= at_s {
+            let cmd = mapping::command_long(
+                (1, 1),
+                mapping::ids::CMD_INJECT_FAILURE,
+                [unit, ty, instance, 0.0, 0.0, 0.0, 0.0],
+            )
+            .unwrap();
+            send(&cmd);
+            sent = true;
+        }
+        let Ok(n) = sock.recv(&mut buf) else { continue };
+        last_rx = std::time::Instant::now();
+        parser.push(&buf[..n]);
+        while let Some((_, m, _)) = parser.next_frame() {
+            match m {
+                MavMessage::HIGHRES_IMU(d) => t_s = d.time_usec as f64 * 1e-6,
+                MavMessage::COMMAND_ACK(a)
+                    if a.command as u32 == mapping::ids::CMD_INJECT_FAILURE =>
+                {
+                    ack = Some(a.result as u8)
+                }
+                MavMessage::FTC_FAULT_TRUTH(f) if f.fault_count > 0 && onset.is_none() => {
+                    onset = Some(f.onset_s[0] as f64)
+                }
+                _ => {}
+            }
+        }
+    }
+    (ack, onset)
+}
+
+#[test]
+fn every_fault_kind_injected_over_the_wire_is_detected() {
+    // (name, FAILURE_UNIT, FAILURE_TYPE, instance): gyro q (instance 2) and the left
+    // elevator (servo instance 3); the SITL's mapping onto its fault library is the table in
+    // `SitlAutopilot::inject_failure`.
+    let cases: [(&str, f32, f32, f32); 12] = [
+        ("gyro off (reads 0)", 0.0, 1.0, 2.0),
+        ("gyro stuck", 0.0, 2.0, 2.0),
+        ("gyro garbage (noise 0.5 rad/s)", 0.0, 3.0, 2.0),
+        ("gyro wrong (bias 0.2 rad/s)", 0.0, 4.0, 2.0),
+        ("gyro slow (drift 0.02 rad/s^2)", 0.0, 5.0, 2.0),
+        ("gyro intermittent bias", 0.0, 7.0, 2.0),
+        ("servo off (float)", 102.0, 1.0, 3.0),
+        ("servo stuck", 102.0, 2.0, 3.0),
+        ("servo garbage (hard-over)", 102.0, 3.0, 3.0),
+        ("servo wrong (bias 0.1 rad)", 102.0, 4.0, 3.0),
+        ("servo slow (effectiveness 0.5)", 102.0, 5.0, 3.0),
+        ("servo intermittent stuck", 102.0, 7.0, 3.0),
+    ];
+    let (at_s, sim_s, speedup) = (6.0, 14.0, 10.0);
+    let dir = std::env::temp_dir().join(format!("mavftc-e2e-kinds-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut missed = Vec::new();
+    for (i, (name, unit, ty, inst)) in cases.iter().enumerate() {
+        let port = free_udp_port();
+        let mut sitl = Command::new(bin())
+            .args([
+                "sitl",
+                "--listen",
+                &format!("udpin:127.0.0.1:{port}"),
+                "--speedup",
+                &speedup.to_string(),
+                "--duration",
+                &sim_s.to_string(),
+                "--seed",
+                &(20 + i).to_string(),
+            ])
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        let json = dir.join(format!("run{i}.json"));
+        let mut comp = Command::new(bin())
+            .args([
+                "run",
+                "--connect",
+                &format!("udpout:127.0.0.1:{port}"),
+                "--duration",
+                &(sim_s / speedup + 1.0).to_string(),
+            ])
+            .arg("--summary-json")
+            .arg(&json)
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        let (ack, onset) = gcs_inject(port, at_s, *unit, *ty, *inst);
+        assert!(sitl.wait().unwrap().success());
+        assert!(comp.wait().unwrap().success());
+        assert_eq!(ack, Some(0), "{name}: INJECT_FAILURE not accepted");
+        let onset = onset.unwrap_or_else(|| panic!("{name}: no FTC_FAULT_TRUTH"));
+        let run: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        let dets = run["detections"].as_array().unwrap();
+        let early = dets
+            .iter()
+            .filter(|d| d["sample_t_s"].as_f64().unwrap() < onset)
+            .count();
+        let det = dets
+            .iter()
+            .find(|d| d["sample_t_s"].as_f64().unwrap() >= onset);
+        match det {
+            Some(d) => eprintln!(
+                "{name:32} onset {onset:6.3} s  detected after {:6.0} ms  first blamed: {}",
+                (d["sample_t_s"].as_f64().unwrap() - onset) * 1e3,
+                d["blamed"].as_str().unwrap_or("?")
+            ),
+            None => {
+                eprintln!("{name:32} onset {onset:6.3} s  NOT DETECTED");
+                missed.push(*name);
+            }
+        }
+        assert_eq!(early, 0, "{name}: declared before the onset: {dets:?}");
+    }
+    assert!(missed.is_empty(), "not detected: {missed:?}");
 }
