@@ -134,12 +134,22 @@ fn stuck_elevator_detected_and_rates_mode_lowers_tracking_error() {
     );
 }
 
-/// One lockstep flight: SITL and companion as separate processes; returns the SITL summary.
+/// One lockstep flight of the demo scenario; returns the SITL summary.
 fn lockstep_flight(tag: &str, sim_s: f64) -> serde_json::Value {
+    let scenario = concat!(env!("CARGO_MANIFEST_DIR"), "/sitl/scenarios/demo.toml");
+    lockstep_flight_with(tag, sim_s, std::path::Path::new(scenario)).0
+}
+
+/// One lockstep flight: SITL and companion (rates mode) as separate processes; the companion
+/// is stopped with SIGINT when the SITL ends. Returns (SITL summary, companion summary).
+fn lockstep_flight_with(
+    tag: &str,
+    sim_s: f64,
+    scenario: &std::path::Path,
+) -> (serde_json::Value, serde_json::Value) {
     let dir = std::env::temp_dir().join(format!("mavftc-e2e-lock-{}-{tag}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let port = free_udp_port();
-    let scenario = concat!(env!("CARGO_MANIFEST_DIR"), "/sitl/scenarios/demo.toml");
     let mut sitl = Command::new(bin())
         .args([
             "sitl",
@@ -150,9 +160,9 @@ fn lockstep_flight(tag: &str, sim_s: f64) -> serde_json::Value {
             &sim_s.to_string(),
             "--seed",
             "5",
-            "--scenario",
-            scenario,
         ])
+        .arg("--scenario")
+        .arg(scenario)
         .arg("--summary-json")
         .arg(dir.join("sitl.json"))
         .spawn()
@@ -169,14 +179,43 @@ fn lockstep_flight(tag: &str, sim_s: f64) -> serde_json::Value {
             "--set",
             "companion.reference_from_boot=true",
         ])
+        .arg("--summary-json")
+        .arg(dir.join("run.json"))
         .stderr(std::process::Stdio::null())
         .spawn()
         .unwrap();
     let st = sitl.wait().unwrap();
-    let _ = comp.kill();
-    let _ = comp.wait();
+    let _ = Command::new("kill")
+        .args(["-INT", &comp.id().to_string()])
+        .status();
+    let cs = comp.wait().unwrap();
     assert!(st.success());
-    serde_json::from_str(&std::fs::read_to_string(dir.join("sitl.json")).unwrap()).unwrap()
+    assert!(cs.success(), "companion exit {cs:?}");
+    let read = |f: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(dir.join(f)).unwrap()).unwrap()
+    };
+    (read("sitl.json"), read("run.json"))
+}
+
+#[test]
+fn rudder_hard_over_beyond_authority_is_degraded_over_the_wire() {
+    // The rudder is the only yaw surface: hard over, the others cannot make up its moment.
+    let dir = std::env::temp_dir().join(format!("mavftc-e2e-degraded-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let scenario = dir.join("rudder_hard_over.toml");
+    std::fs::write(
+        &scenario,
+        "sigma_rad_s2 = 0.1\ngyro_noise_std_rad_s = 0.002\nreference_scale = 0.3\n\
+         [[fault]]\nunit = \"surface\"\nindex = 4\nonset_s = 6.0\n\
+         fault = { kind = \"hard_over\", positive = true }\n",
+    )
+    .unwrap();
+    let (_, run) = lockstep_flight_with("degraded", 14.0, &scenario);
+    eprintln!(
+        "rudder hard-over: final state {}, detections {}",
+        run["final_state"], run["detections"]
+    );
+    assert_eq!(run["final_state"].as_str(), Some("Degraded"), "{run}");
 }
 
 #[test]

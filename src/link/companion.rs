@@ -149,6 +149,8 @@ pub struct Companion {
     terms: ControlTerms,
     reference: Reference,
     setpoint: Vec3,
+    /// Fraction of the last rate setpoint removed by the ±max_rate clamp (0..1).
+    rate_clamp_frac: f64,
     y: Vec3,
     t_us: u64,
     boot_s: f64,
@@ -226,6 +228,7 @@ impl Companion {
             terms: ControlTerms::default(),
             reference: Reference::default(),
             setpoint: Vec3::zeros(),
+            rate_clamp_frac: 0.0,
             y: Vec3::zeros(),
             t_us: 0,
             boot_s: f64::NAN,
@@ -508,7 +511,7 @@ impl Companion {
             if time_us >= warm {
                 self.diag = self.diagnoser.step(&input, dt);
             }
-            let shortfall = 0.0;
+            let shortfall = self.authority_shortfall(&u_cmd);
             if let Some(tr) = self
                 .supervisor
                 .step(time_us as f64 * 1e-6, &self.diag, shortfall, dt)
@@ -579,11 +582,14 @@ impl Companion {
             &SurfaceBounds::unbounded(),
         );
         let lim = self.p.max_rate_rad_s;
-        self.setpoint = Vec3::new(
-            a.u_rad[0].clamp(-lim, lim),
-            a.u_rad[1].clamp(-lim, lim),
-            a.u_rad[2].clamp(-lim, lim),
-        );
+        let raw = Vec3::new(a.u_rad[0], a.u_rad[1], a.u_rad[2]);
+        self.setpoint = raw.map(|r| r.clamp(-lim, lim));
+        let n = raw.norm();
+        self.rate_clamp_frac = if engaged && n > 1e-9 && n.is_finite() {
+            ((raw - self.setpoint).norm() / n).min(1.0)
+        } else {
+            0.0
+        };
         self.terms = terms;
         match self.mode {
             OutputMode::Monitor => {
@@ -663,6 +669,34 @@ impl Companion {
                 blamed,
                 flags: self.diag.flags,
             });
+        }
+    }
+
+    /// Authority shortfall for the supervisor (0 = none, 1 = none of the demand attained),
+    /// from what is observable beside an autopilot while a fault is declared:
+    /// - in `rates`/`attitude` mode, the fraction of the FTC rate setpoint removed by the
+    ///   ±`max_rate_rad_s` clamp (the law asks for more than it may command);
+    /// - 1 while any surface not blamed for the fault is commanded within 2 % of its limit:
+    ///   the autopilot's healthy surfaces are pinned, so no moment is left to counter the
+    ///   fault (the supervisor's `degraded_hold_s` makes this "pinned persistently").
+    ///
+    /// The shortfall of the allocation itself cannot be seen from here: the autopilot
+    /// allocates, and only its (already saturated) outputs are on the wire.
+    fn authority_shortfall(&self, u_cmd: &SurfaceVec) -> f64 {
+        if !self.diag.detected {
+            return 0.0;
+        }
+        let blamed = match self.diag.element {
+            Some(Element::Surface(i)) => Some(i),
+            _ => None,
+        };
+        let pinned = self.airframe.surfaces.iter().enumerate().any(|(i, s)| {
+            Some(i) != blamed && s.limit_rad > 0.0 && u_cmd[i].abs() >= 0.98 * s.limit_rad
+        });
+        if pinned {
+            1.0
+        } else {
+            self.rate_clamp_frac
         }
     }
 
