@@ -25,6 +25,16 @@
 //! pitch component of b_j and by the commanded trajectory (antisymmetric in roll, symmetric
 //! in pitch); under a pure roll command the two are indistinguishable (a physical limit).
 //!
+//! Model mismatch (the observer's airframe up to ±20 % off in inertia and coefficients) tilts
+//! a surface fault's signature away from its model column, so that the best column may
+//! explain less than `isolation_fit` of it (in the quick suite a rudder fault then went
+//! unisolated in 1 run in 20). A second, lower bar therefore applies to a signature of *fixed
+//! direction*, which is what one surface makes and what a moment rotating through the axes
+//! does not: the best surface is also accepted when it explains at least
+//! [`DIRECTIONAL_FIT_MIN`], the signature's scatter matrix Σ s sᵀ has at least
+//! [`RANK1_MIN`] of its trace on its principal axis, and that axis is within
+//! acos([`DIRECTION_COS_MIN`]) of the surface's column.
+//!
 //! Classification from the reconstructed position δ̂_j = δ_cmd,j + Δ̂_j: LOE is chosen when its
 //! residual is below `loe_ratio` × the stuck fit's (a near-constant command fits both; stuck is
 //! preferred); a stuck angle within `float_tol_rad` of 0, or η ≈ 0, is float; beyond
@@ -33,6 +43,18 @@
 use super::params::DiagnosisParams;
 use super::FaultClass;
 use mavftc_sitl::{Effectiveness, SurfaceVec, Vec3, MAX_SURFACES};
+use nalgebra::Matrix3;
+
+/// Fixed-direction bar: least fraction of the signature's energy the best surface explains.
+pub const DIRECTIONAL_FIT_MIN: f64 = 0.5;
+/// Fixed-direction bar: least share of the scatter matrix's trace on its principal axis
+/// (1 = all samples along one line; a moment turning evenly through 3 axes gives ≈ 1/3).
+pub const RANK1_MIN: f64 = 0.9;
+/// Fixed-direction bar: least |cos| between the principal axis and the surface's column
+/// (0.7 ≈ 45°). Set against the quick suite with ±20 % mismatch (isolation 94.8 % → 99.0 %);
+/// a fixed-direction fit below 0.8 means cos² < 0.8, i.e. an angle above 26°, so this bar is
+/// what admits the tilted signatures at all.
+pub const DIRECTION_COS_MIN: f64 = 0.7;
 
 /// An isolation result.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -67,6 +89,8 @@ pub struct Isolator {
     hardover_frac: f64,
     n: f64,
     ff: f64,
+    /// Exponentially weighted scatter matrix Σ s sᵀ.
+    ss: Matrix3<f64>,
     sums: [Sums; MAX_SURFACES],
 }
 
@@ -97,6 +121,7 @@ impl Isolator {
             hardover_frac: p.hardover_frac,
             n: 0.0,
             ff: 0.0,
+            ss: Matrix3::zeros(),
             sums: [Sums::default(); MAX_SURFACES],
         }
     }
@@ -105,6 +130,7 @@ impl Isolator {
     pub fn reset(&mut self) {
         self.n = 0.0;
         self.ff = 0.0;
+        self.ss = Matrix3::zeros();
         self.sums = [Sums::default(); MAX_SURFACES];
     }
 
@@ -113,6 +139,7 @@ impl Isolator {
         let w = (-dt_s / self.window_s).exp();
         self.n = self.n * w + 1.0;
         self.ff = self.ff * w + s.norm_squared();
+        self.ss = self.ss * w + s * s.transpose();
         for j in 0..self.n_surf {
             let bs = self.b.column(j).dot(s);
             let d = delta_cmd_rad[j];
@@ -178,7 +205,28 @@ impl Isolator {
                 });
             }
         }
-        best.filter(|b| b.fit >= self.fit_min)
+        let best = best?;
+        if best.fit >= self.fit_min {
+            return Some(best);
+        }
+        if best.fit < DIRECTIONAL_FIT_MIN {
+            return None;
+        }
+        let (share, axis) = self.principal_axis()?;
+        let col = self.b.column(best.surface);
+        let cos = (col.dot(&axis) / col.norm()).abs();
+        (share >= RANK1_MIN && cos >= DIRECTION_COS_MIN).then_some(best)
+    }
+
+    /// Share of the scatter's trace on its principal axis, and that axis (unit).
+    fn principal_axis(&self) -> Option<(f64, Vec3)> {
+        let tr = self.ss.trace();
+        if !(tr > 0.0 && tr.is_finite()) {
+            return None;
+        }
+        let e = nalgebra::SymmetricEigen::new(self.ss);
+        let i = e.eigenvalues.imax();
+        Some((e.eigenvalues[i] / tr, e.eigenvectors.column(i).into_owned()))
     }
 }
 
@@ -238,6 +286,29 @@ mod tests {
             );
             assert!((v.magnitude - 0.5).abs() < 1e-6);
         }
+    }
+
+    #[test]
+    fn a_surface_seen_through_a_mismatched_model_is_isolated() {
+        // The aircraft's rudder column is off the model's by 37°.
+        let (b, mut iso) = setup();
+        let j = 4;
+        let col = b.column(j);
+        // Tilt by 37° (cos 0.8): a component of 0.75 |b_j| perpendicular to b_j.
+        let e = Vec3::new(0.0, 1.0, 0.0);
+        let perp = (e - col * (col.dot(&e) / col.norm_squared())).normalize();
+        let tilted = col.into_owned() + perp * (0.75 * col.norm());
+        for k in 0..300 {
+            let t = k as f64 * 1e-3;
+            let d = cmd(t)[j];
+            iso.push(&(tilted * (0.2 - d)), &cmd(t), 1e-3);
+        }
+        let v = iso.verdict().expect("isolated");
+        assert_eq!(v.surface, j, "{v:?}");
+        assert!(
+            v.fit < DiagnosisParams::default().isolation_fit,
+            "exercises the directional bar: {v:?}"
+        );
     }
 
     #[test]

@@ -63,7 +63,8 @@ pub struct DiagnosisParams {
     pub ball_factor: f64,
     /// Time constant of the exponentially weighted isolation window (s).
     pub isolation_window_s: f64,
-    /// Least fraction of the fault signature's energy that one surface hypothesis must explain.
+    /// Least fraction of the fault signature's energy that one surface hypothesis must explain
+    /// (a lower bar applies to a signature of fixed direction: see `diagnose::isolate`).
     pub isolation_fit: f64,
     /// Stuck angle within this of 0 (rad) is reported as float (same signature).
     pub float_tol_rad: f64,
