@@ -259,7 +259,7 @@
       <field type="float[3]" name="fault_estimate" units="rad/s/s">Estimated additive fault f-hat, as angular acceleration about the body FRD p, q, r axes.</field>
       <field type="float[3]" name="residual" units="rad/s">Observer output error y-hat - y on the body FRD angular rates p, q, r.</field>
       <field type="float" name="residual_norm" units="rad/s">Euclidean norm of residual (body FRD p, q, r).</field>
-      <field type="float" name="residual_threshold" units="rad/s">Detection threshold on residual_norm (body FRD p, q, r) in force for this sample.</field>
+      <field type="float" name="residual_threshold" units="rad/s">Detection threshold on residual_norm (body FRD p, q, r) in force for this sample; +Inf while the detector is not armed yet (diagnosis.arm_s after start or after an estimator reset).</field>
       <field type="uint32_t" name="fault_flags" enum="FTC_FAULT_FLAGS" display="bitmask">Detected fault classes. Gyro classes refer to body FRD axes.</field>
       <field type="uint8_t" name="state" enum="FTC_SUPERVISOR_STATE">Supervisor state (no frame).</field>
       <field type="uint8_t" name="output_mode" enum="FTC_OUTPUT_MODE">Output mode in effect; this says whether the rate setpoints in FTC_CONTROL were sent (body FRD).</field>

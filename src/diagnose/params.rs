@@ -114,17 +114,18 @@ impl Default for DiagnosisParams {
     /// - margin 0.12 rad/s²: on top of σ, the part of the RBF's filtered ringing (below) that
     ///   is not disturbance; the arena's nominal hours measure the false-alarm rate it gives.
     /// - ρ_A = ρ_B = 0.2: the arena's model mismatch (±20 % on the A y and B u terms).
-    /// - τ = 50 ms, hold 40 ms: detection in ≈ 60-90 ms for a step fault of three times the
-    ///   threshold. The RBF observer's f̂ (γ = 30, dt = 1 ms) rings at 10-20 Hz (its weight
-    ///   loop is a lightly damped oscillator, ω ≈ √(γ Σηᵢ² λ(P)) ≈ 130 rad/s); nominal
-    ///   max ‖f̂_lp‖ over 28 s, σ = 0.1, gyro noise 0.002 rad/s: 0.47 rad/s² at τ = 15 ms,
-    ///   0.27 at 30 ms, 0.18 at 50 ms, 0.09 at 100 ms (high-gain observer: 0.07, 0.06, 0.05,
-    ///   0.03). 50 ms keeps the RBF's ringing below the margin at a ≈ 20 ms delay cost.
+    /// - τ = 50 ms, hold 40 ms: detection in ≈ 60-110 ms for a step fault of three times the
+    ///   threshold. Chosen when the RBF weight update was explicit Euler and f̂ rang at
+    ///   10-20 Hz (nominal max ‖f̂_lp‖ 0.47 rad/s² at τ = 15 ms, 0.18 at 50 ms then); with the
+    ///   semi-implicit update the ringing is gone and τ is conservative. Re-tuned against the
+    ///   quick suite on 2026-12-13: τ = 30 ms brings the hard-over median from 107 to 99 ms
+    ///   but stuck-surface isolation from 100 % to 90 % (less settled signature), so 50 ms stays.
     /// - armed 2 s after reset: the RBF weights start at 0 and the loop rings for ≈ 1 s.
     /// - clear after 1 s below 80 % of the threshold (hysteresis).
     /// - r0 factor 1: seed 000's ball as is.
     /// - isolation window 0.15 s and fit 0.8: a single-surface signature explains > 95 % of the
-    ///   f̂ energy in clean runs; mismatch and disturbance eat the rest.
+    ///   f̂ energy in clean runs; mismatch and disturbance eat the rest (a lower bar for
+    ///   signatures of fixed direction: `diagnose::isolate`).
     /// - float within 0.03 rad of 0, hard-over beyond 90 % of the limit; LOE only when it fits
     ///   twice as well as a stuck surface (loe_ratio 0.5).
     /// - gyro: τ 50 ms, 0.025 rad/s for 60 ms (half the smallest target bias 0.05 rad/s);

@@ -171,19 +171,9 @@ impl Link {
                 last_from,
             } => loop {
                 let (n, from) = sock.recv_from(buf).await?;
-                *last_from = Some(from);
-                if *fixed {
-                    // udpout: accept only the target.
-                    if !peers.contains(&from) {
-                        continue;
-                    }
-                } else if !peers.contains(&from) {
-                    if peers.len() >= 16 {
-                        peers.remove(0);
-                    }
-                    peers.push(from);
+                if accept_peer(peers, *fixed, last_from, from) {
+                    return Ok(n);
                 }
-                return Ok(n);
             },
             Kind::TcpIn { listener, stream } => loop {
                 match stream {
@@ -223,18 +213,9 @@ impl Link {
                     Err(e) if e.kind() == io::ErrorKind::WouldBlock => return Ok(None),
                     Err(e) => return Err(e),
                 };
-                *last_from = Some(from);
-                if *fixed {
-                    if !peers.contains(&from) {
-                        continue;
-                    }
-                } else if !peers.contains(&from) {
-                    if peers.len() >= 16 {
-                        peers.remove(0);
-                    }
-                    peers.push(from);
+                if accept_peer(peers, *fixed, last_from, from) {
+                    return Ok(Some(n));
                 }
-                return Ok(Some(n));
             },
             Kind::TcpIn {
                 stream: Some(s), ..
@@ -300,6 +281,27 @@ impl Link {
             Kind::Serial { port } => port.write_all(bytes).await,
         }
     }
+}
+
+/// Record the sender of a UDP datagram: `udpout` (`fixed`) accepts only its target;
+/// `udpin` learns up to 16 peers (the oldest is forgotten). Returns whether to accept it.
+fn accept_peer(
+    peers: &mut Vec<SocketAddr>,
+    fixed: bool,
+    last_from: &mut Option<SocketAddr>,
+    from: SocketAddr,
+) -> bool {
+    *last_from = Some(from);
+    if fixed {
+        return peers.contains(&from);
+    }
+    if !peers.contains(&from) {
+        if peers.len() >= 16 {
+            peers.remove(0);
+        }
+        peers.push(from);
+    }
+    true
 }
 
 #[cfg(test)]
