@@ -118,6 +118,8 @@ impl RunSummary {
 pub struct Sender {
     seq: u8,
     buf: Vec<u8>,
+    /// One encoded frame while packing (reused; no allocation per flush).
+    frame: Vec<u8>,
     pub sent: u64,
     pub errors: u64,
 }
@@ -127,6 +129,7 @@ impl Default for Sender {
         Self {
             seq: 0,
             buf: Vec::with_capacity(2048),
+            frame: Vec::with_capacity(300),
             sent: 0,
             errors: 0,
         }
@@ -172,7 +175,7 @@ impl Sender {
     ) {
         self.buf.clear();
         let mut frames = 0u64;
-        let mut frame = Vec::with_capacity(300);
+        let mut frame = std::mem::take(&mut self.frame);
         for m in msgs.drain(..) {
             frame.clear();
             encode(
@@ -195,6 +198,7 @@ impl Sender {
         if frames > 0 {
             self.send_buf(link, frames).await;
         }
+        self.frame = frame;
     }
 
     async fn send_buf(&mut self, link: &mut Link, frames: u64) {
