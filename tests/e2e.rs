@@ -28,6 +28,24 @@ fn free_udp_port() -> u16 {
         .port()
 }
 
+/// `mavftc sitl` on `udpin:127.0.0.1:PORT` at `speedup` × real time for `sim_s` simulated
+/// seconds with `seed` (callers add outputs and spawn).
+fn sitl_real_time(port: u16, speedup: f64, sim_s: f64, seed: u64) -> Command {
+    let mut c = Command::new(bin());
+    c.args([
+        "sitl",
+        "--listen",
+        &format!("udpin:127.0.0.1:{port}"),
+        "--speedup",
+        &speedup.to_string(),
+        "--duration",
+        &sim_s.to_string(),
+        "--seed",
+        &seed.to_string(),
+    ]);
+    c
+}
+
 #[test]
 fn ten_nominal_minutes_no_fault_declared() {
     let dir = std::env::temp_dir().join(format!("mavftc-e2e-{}", std::process::id()));
@@ -35,18 +53,8 @@ fn ten_nominal_minutes_no_fault_declared() {
     let port = free_udp_port();
     let speedup = 20.0;
     let sim_s = 600.0;
-    let mut sitl = Command::new(bin())
-        .args([
-            "sitl",
-            "--listen",
-            &format!("udpin:127.0.0.1:{port}"),
-            "--speedup",
-            &speedup.to_string(),
-            "--duration",
-            &sim_s.to_string(),
-            "--seed",
-            "11",
-        ])
+    let mut sitl = sitl_real_time(port, speedup, sim_s, 11);
+    let mut sitl = sitl
         .arg("--summary-json")
         .arg(dir.join("sitl.json"))
         .spawn()
@@ -341,21 +349,8 @@ fn every_fault_kind_injected_over_the_wire_is_detected() {
     let mut missed = Vec::new();
     for (i, (name, unit, ty, inst)) in cases.iter().enumerate() {
         let port = free_udp_port();
-        let mut sitl = Command::new(bin())
-            .args([
-                "sitl",
-                "--listen",
-                &format!("udpin:127.0.0.1:{port}"),
-                "--speedup",
-                &speedup.to_string(),
-                "--duration",
-                &sim_s.to_string(),
-                "--seed",
-                &(20 + i).to_string(),
-            ])
-            .stderr(std::process::Stdio::null())
-            .spawn()
-            .unwrap();
+        let mut sitl = sitl_real_time(port, speedup, sim_s, 20 + i as u64);
+        let mut sitl = sitl.stderr(std::process::Stdio::null()).spawn().unwrap();
         let json = dir.join(format!("run{i}.json"));
         let mut comp = Command::new(bin())
             .args([
