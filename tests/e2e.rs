@@ -46,6 +46,18 @@ fn sitl_real_time(port: u16, speedup: f64, sim_s: f64, seed: u64) -> Command {
     c
 }
 
+/// Ends a companion that runs without a duration limit, or with one longer than the flight:
+/// SIGINT (Ctrl-C, on which `mavftc run` writes its summary) once the SITL has exited — so a
+/// SITL running behind real time on a loaded machine still has its whole flight watched.
+fn stop_companion(comp: &mut std::process::Child) -> std::process::ExitStatus {
+    let st = Command::new("kill")
+        .args(["-INT", &comp.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(st.success(), "kill -INT {}", comp.id());
+    comp.wait().unwrap()
+}
+
 #[test]
 fn ten_nominal_minutes_no_fault_declared() {
     let dir = std::env::temp_dir().join(format!("mavftc-e2e-{}", std::process::id()));
@@ -60,26 +72,17 @@ fn ten_nominal_minutes_no_fault_declared() {
         .spawn()
         .unwrap();
     std::thread::sleep(std::time::Duration::from_millis(200));
-    let wall = sim_s / speedup;
-    let out = Command::new(bin())
-        .args([
-            "run",
-            "--connect",
-            &format!("udpout:127.0.0.1:{port}"),
-            "--duration",
-            &(wall - 0.5).to_string(),
-        ])
+    // The companion runs until the SITL has flown its whole flight (see `stop_companion`).
+    let mut comp = Command::new(bin())
+        .args(["run", "--connect", &format!("udpout:127.0.0.1:{port}")])
         .arg("--summary-json")
         .arg(dir.join("run.json"))
-        .output()
+        .stderr(std::process::Stdio::null())
+        .spawn()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let st = sitl.wait().unwrap();
     assert!(st.success());
+    assert!(stop_companion(&mut comp).success());
     let run: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).unwrap()).unwrap();
     let c = &run["counters"];
@@ -149,7 +152,7 @@ fn lockstep_flight(tag: &str, sim_s: f64) -> serde_json::Value {
 }
 
 /// One lockstep flight: SITL and companion (rates mode) as separate processes; the companion
-/// is stopped with SIGINT when the SITL ends. Returns (SITL summary, companion summary).
+/// is stopped (`stop_companion`) when the SITL ends. Returns (SITL summary, companion summary).
 fn lockstep_flight_with(
     tag: &str,
     sim_s: f64,
@@ -193,10 +196,7 @@ fn lockstep_flight_with(
         .spawn()
         .unwrap();
     let st = sitl.wait().unwrap();
-    let _ = Command::new("kill")
-        .args(["-INT", &comp.id().to_string()])
-        .status();
-    let cs = comp.wait().unwrap();
+    let cs = stop_companion(&mut comp);
     assert!(st.success());
     assert!(cs.success(), "companion exit {cs:?}");
     let read = |f: &str| -> serde_json::Value {
@@ -250,8 +250,11 @@ fn lockstep_flights_are_bit_identical() {
     assert_eq!(a["sim_time_s"], b["sim_time_s"]);
 }
 
-/// A GCS on the SITL's UDP port: follows the simulation time from HIGHRES_IMU, sends
-/// `MAV_CMD_INJECT_FAILURE(unit, type, instance)` once t ≥ `at_s`, and returns
+/// A GCS on the SITL's UDP port: follows the simulation time from HIGHRES_IMU and the
+/// companion's FTC_STATUS (which the SITL forwards between its clients), sends
+/// `MAV_CMD_INJECT_FAILURE(unit, type, instance)` once t ≥ `at_s` and the companion has been
+/// armed (finite residual threshold) for `ARMED_BEFORE_S` — so a companion that a loaded
+/// machine starts late still watches a nominal stretch before the fault — and returns
 /// (ACK result, onset reported in FTC_FAULT_TRUTH) when the SITL stops sending.
 fn gcs_inject(
     port: u16,
@@ -288,12 +291,14 @@ fn gcs_inject(
     let mut last_rx = std::time::Instant::now();
     let mut last_hb = std::time::Instant::now() - std::time::Duration::from_secs(2);
     let mut t_s = 0.0;
-    while last_rx.elapsed() < std::time::Duration::from_secs(2) {
+    const ARMED_BEFORE_S: f64 = 1.0;
+    let mut armed_at_s: Option<f64> = None;
+    while last_rx.elapsed() < std::time::Duration::from_secs(1) {
         if last_hb.elapsed() >= std::time::Duration::from_millis(500) {
             send(&mapping::companion_heartbeat());
             last_hb = std::time::Instant::now();
         }
-        if !sent && t_s >= at_s {
+        if !sent && t_s >= at_s && armed_at_s.is_some_and(|a| t_s >= a + ARMED_BEFORE_S) {
             let cmd = mapping::command_long(
                 (1, 1),
                 mapping::ids::CMD_INJECT_FAILURE,
@@ -309,6 +314,11 @@ fn gcs_inject(
         while let Some((_, m, _)) = parser.next_frame() {
             match m {
                 MavMessage::HIGHRES_IMU(d) => t_s = d.time_usec as f64 * 1e-6,
+                MavMessage::FTC_STATUS(st)
+                    if armed_at_s.is_none() && st.residual_threshold.is_finite() =>
+                {
+                    armed_at_s = Some(t_s)
+                }
                 MavMessage::COMMAND_ACK(a)
                     if a.command as u32 == mapping::ids::CMD_INJECT_FAILURE =>
                 {
@@ -343,32 +353,35 @@ fn every_fault_kind_injected_over_the_wire_is_detected() {
         ("servo slow (effectiveness 0.5)", 102.0, 5.0, 3.0),
         ("servo intermittent stuck", 102.0, 7.0, 3.0),
     ];
-    let (at_s, sim_s, speedup) = (6.0, 14.0, 10.0);
+    // Injected at 6 s, or later if the companion is armed late (see `gcs_inject`); the
+    // flight leaves ≥ 12 s after that for the slowest detections (drift, LOE: ≈ 1.4 s).
+    let (at_s, sim_s, speedup) = (6.0, 24.0, 10.0);
     let dir = std::env::temp_dir().join(format!("mavftc-e2e-kinds-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let mut missed = Vec::new();
     for (i, (name, unit, ty, inst)) in cases.iter().enumerate() {
         let port = free_udp_port();
         let mut sitl = sitl_real_time(port, speedup, sim_s, 20 + i as u64);
-        let mut sitl = sitl.stderr(std::process::Stdio::null()).spawn().unwrap();
+        // Both processes' stderr is kept beside their summaries for a failure's post-mortem.
+        let log = |f: String| std::fs::File::create(dir.join(f)).unwrap();
+        let mut sitl = sitl.stderr(log(format!("sitl{i}.log"))).spawn().unwrap();
         let json = dir.join(format!("run{i}.json"));
         let mut comp = Command::new(bin())
-            .args([
-                "run",
-                "--connect",
-                &format!("udpout:127.0.0.1:{port}"),
-                "--duration",
-                &(sim_s / speedup + 1.0).to_string(),
-            ])
+            .args(["run", "--connect", &format!("udpout:127.0.0.1:{port}")])
             .arg("--summary-json")
             .arg(&json)
-            .stderr(std::process::Stdio::null())
+            .stderr(log(format!("run{i}.log")))
             .spawn()
             .unwrap();
         let (ack, onset) = gcs_inject(port, at_s, *unit, *ty, *inst);
         assert!(sitl.wait().unwrap().success());
-        assert!(comp.wait().unwrap().success());
-        assert_eq!(ack, Some(0), "{name}: INJECT_FAILURE not accepted");
+        assert!(stop_companion(&mut comp).success());
+        assert_eq!(
+            ack,
+            Some(0),
+            "{name}: INJECT_FAILURE not accepted (or never sent: companion not armed; logs: {})",
+            dir.display()
+        );
         let onset = onset.unwrap_or_else(|| panic!("{name}: no FTC_FAULT_TRUTH"));
         let run: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
@@ -387,7 +400,10 @@ fn every_fault_kind_injected_over_the_wire_is_detected() {
                 d["blamed"].as_str().unwrap_or("?")
             ),
             None => {
-                eprintln!("{name:32} onset {onset:6.3} s  NOT DETECTED");
+                eprintln!(
+                    "{name:32} onset {onset:6.3} s  NOT DETECTED (logs: {})",
+                    dir.display()
+                );
                 missed.push(*name);
             }
         }
