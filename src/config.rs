@@ -50,7 +50,7 @@ pub const PARAMS: &[ParamSpec] = &[
     p!("observer.gamma", "-", 1e-9, 1e6, "RBF weight adaptation gain γ (paper: 0.01)"),
     p!("observer.weight_bound", "-", 1e-6, 1e9, "projection bound M_w on ‖Ŵ‖_F (M_w ≥ ‖Ŵ(0)‖ = 0)"),
     p!("observer.p_matrix", "-", -1e6, 1e6, "Lyapunov matrix P (symmetric positive definite; paper values)"),
-    p!("observer.q_lyapunov", "-", -1e6, 1e6, "Lyapunov matrix Qₗ (symmetric positive definite; paper values)"),
+    p!("observer.q_lyapunov", "-", -1e6, 1e6, "Lyapunov matrix Qₗ (symmetric positive definite; default 100 P, paper: [[300,20,10],[20,60,0],[10,0,300]])"),
     p!("ftc.lambda1", "1/s", 0.0, 1e4, "proportional gain λ1 of the tracking error (eq. 23; paper 5)"),
     p!("ftc.lambda2", "1/s²", 0.0, 1e6, "integral gain λ2 of the tracking error (eq. 23; paper 5)"),
     p!("ftc.k", "-", 1e-3, 1e3, "robustness level k of u_rc = (k²+1)/(2k²) s̄ (eq. 25; paper 0.5)"),
@@ -93,6 +93,12 @@ impl RbfParams {
     /// The paper's Qₗ.
     pub const PAPER_QL: [[f64; 3]; 3] =
         [[300.0, 20.0, 10.0], [20.0, 60.0, 0.0], [10.0, 0.0, 300.0]];
+    /// The default Qₗ = 100 P (see [`RbfParams::default`]).
+    pub const DEFAULT_QL: [[f64; 3]; 3] = [
+        [4900.0, 700.0, 0.0],
+        [700.0, 5000.0, 700.0],
+        [0.0, 700.0, 5000.0],
+    ];
     /// The paper's γ.
     pub const PAPER_GAMMA: f64 = 0.01;
 
@@ -100,6 +106,7 @@ impl RbfParams {
     pub fn paper() -> Self {
         Self {
             gamma: Self::PAPER_GAMMA,
+            q_lyapunov: Self::PAPER_QL,
             ..Self::default()
         }
     }
@@ -119,7 +126,7 @@ impl RbfParams {
 }
 
 impl Default for RbfParams {
-    /// Defaults: the paper's P and Qₗ; N = 27 nodes on a 3×3×3 grid over ±0.5 rad/s with
+    /// Defaults: the paper's P; Qₗ = 100 P (below); N = 27 nodes on a 3×3×3 grid over ±0.5 rad/s with
     /// width 1 rad/s (residuals stay well inside ±0.5 rad/s, so every node is active and the
     /// network behaves as a smooth adaptive approximator around e_m = 0);
     /// M_w = 100 (‖Ŵ‖ needed for |f| ≈ 3 rad/s² with these nodes is ≈ 1; the bound only
@@ -133,6 +140,16 @@ impl Default for RbfParams {
     /// target with margin while amplifying gyro noise less than larger values; it holds across
     /// seeds and for dt up to 4 ms. Measured with
     /// `mavftc reproduce cao2019 --json --set observer.gamma=G`.
+    ///
+    /// Qₗ differs from the paper (`PAPER_QL`) for the same reason: at γ = 10 the paper's Qₗ
+    /// leaves the weight loop almost undamped (damping ratio 0.004-0.02 at ≈ 12 Hz; see
+    /// `estimate::rbf`), and f̂ rings on gyro noise and model mismatch. `Qₗ = 100 P` solves
+    /// eq. 11 with H = ½ P⁻¹ Qₗ = 50 I (damping ratio ≈ 0.3-0.4). Measured on the arena
+    /// (`mavftc bench --suite full`, figures in the README): the two false alarms of the
+    /// paper's Qₗ in 100 nominal hours go to 0 and isolation rises; the reproduction keeps
+    /// fault RMSE ≤ 0.1 rad/s² with a smaller (still ≥ 60) tracking ratio. The seed-000 ball
+    /// r0 = 2 λmax(P)/λmin(Qₗ) σ shrinks with it (0.41 → 0.006 rad/s at σ = 0.2), which is
+    /// why the diagnosis adds `diagnosis.ball_noise_rad_s` to it.
     fn default() -> Self {
         Self {
             grid_per_axis: 3,
@@ -141,7 +158,7 @@ impl Default for RbfParams {
             gamma: 10.0,
             weight_bound: 100.0,
             p_matrix: Self::PAPER_P,
-            q_lyapunov: Self::PAPER_QL,
+            q_lyapunov: Self::DEFAULT_QL,
         }
     }
 }

@@ -151,7 +151,6 @@ fn float_surface() {
 }
 
 #[test]
-#[ignore = "known failure, tracked in issue 5's note: since the RBF observer's symplectic update (which removed f̂'s 10-20 Hz ringing) this case is detected (≈1 s) but isolated to Unknown instead of elevator_left; run with --ignored"]
 fn loss_of_effectiveness_50() {
     // A loss is visible only in proportion to the deflection, and mostly along B u, where a
     // 20 % model-error allowance hides it; this flight has the exact model, so the detector

@@ -105,7 +105,15 @@ pub struct FlightSpec {
 #[derive(Debug, Clone, Copy)]
 pub struct TraceRow {
     pub t_s: f64,
+    /// The lumped fault f_true (0 without an actuator fault; see `fault_rmse`).
     pub f_true: Vec3,
+    /// True plant minus model at this step, whatever its cause (fault or model mismatch; no
+    /// disturbance), rad/s²: what a perfect observer of the lumped term would give.
+    pub lumped_true: Vec3,
+    /// True body rates (rad/s).
+    pub rates: Vec3,
+    /// Surface positions the estimator was given (servo-model prediction, rad).
+    pub surfaces: SurfaceVec,
     pub f_hat: Vec3,
     pub residual: f64,
     pub threshold: f64,
@@ -297,9 +305,17 @@ pub fn fly(
             n_m += 1;
         }
         if let Some(tr) = trace.as_deref_mut() {
+            let lumped_true = sim.plant().rates_dot(
+                &st.rates_rad_s,
+                &st.effective_rad,
+                &st.additive_fault_rad_s2,
+            ) - model.rhs(&st.rates_rad_s, &pos_prev);
             tr.push(TraceRow {
                 t_s: t,
                 f_true,
+                lumped_true,
+                rates: st.rates_rad_s,
+                surfaces: pos_prev,
                 f_hat: est.fault_rad_s2,
                 residual: d.residual_norm,
                 threshold: d.threshold,

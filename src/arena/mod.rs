@@ -59,6 +59,11 @@ pub struct BenchArgs {
     /// Print exactly one JSON object on stdout (files are still written).
     #[arg(long)]
     pub json: bool,
+    /// Fly only run RUN of the suite (the `run` column of runs.csv) with each method and write
+    /// its every step to `trace_RUN_<method>.csv` in the output folder (a post-mortem of one
+    /// run: why it alarmed, or missed).
+    #[arg(long, value_name = "RUN")]
+    pub trace: Option<usize>,
 }
 
 /// A method of the bench.
@@ -114,6 +119,62 @@ impl Default for BenchSetup {
             highgain: HighGainParams::default(),
         }
     }
+}
+
+/// Every step of one run flown by one method, as CSV (SI units, body FRD): true rates, f̂, the
+/// true lumped term (plant minus model), the fault's own part, the diagnoser's statistic and
+/// threshold (`f_norm` > `threshold` is above; for the residual detector ‖f̂_lp‖ and
+/// ‖f̂_lp‖ − residual + σ + margin), attitude errors and the surface positions.
+pub fn trace_csv(setup: &BenchSetup, suite: &Suite, s: &Scenario, m: Method) -> String {
+    use std::fmt::Write;
+    let mut tr = Vec::new();
+    let _ = fly(
+        &setup.airframe,
+        &setup.config,
+        &setup.diagnosis,
+        &setup.highgain,
+        &spec_of(s, suite),
+        m.loop_kind(),
+        Some(&mut tr),
+    );
+    let mut out = String::from(
+        "t_s,p_rad_s,q_rad_s,r_rad_s,fhat_p,fhat_q,fhat_r,lumped_p,lumped_q,lumped_r,\
+         ftrue_p,ftrue_q,ftrue_r,f_norm,threshold,detected,err_roll_rad,err_pitch_rad,err_yaw_rad",
+    );
+    for j in 0..setup.airframe.surfaces.len() {
+        let _ = write!(out, ",u{j}_rad");
+    }
+    out.push('\n');
+    for r in &tr {
+        let _ = write!(
+            out,
+            "{:.4},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            r.t_s,
+            r.rates[0],
+            r.rates[1],
+            r.rates[2],
+            r.f_hat[0],
+            r.f_hat[1],
+            r.f_hat[2],
+            r.lumped_true[0],
+            r.lumped_true[1],
+            r.lumped_true[2],
+            r.f_true[0],
+            r.f_true[1],
+            r.f_true[2],
+            r.residual,
+            r.threshold,
+            u8::from(r.detected),
+            r.euler_err[0],
+            r.euler_err[1],
+            r.euler_err[2]
+        );
+        for j in 0..setup.airframe.surfaces.len() {
+            let _ = write!(out, ",{}", r.surfaces[j]);
+        }
+        out.push('\n');
+    }
+    out
 }
 
 /// One (run, method) result.
@@ -795,6 +856,22 @@ pub fn run_bench_with(args: &BenchArgs, setup: &BenchSetup) -> Result<()> {
         .unwrap_or_else(|| PathBuf::from("out/bench").join(&suite.name));
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     let scenarios = suite.scenarios();
+    if let Some(run) = args.trace {
+        let s = scenarios.iter().find(|s| s.index == run).with_context(|| {
+            format!(
+                "--trace {run}: suite `{}` has runs 0..{}",
+                suite.name,
+                scenarios.len()
+            )
+        })?;
+        for &m in &methods {
+            let path = out.join(format!("trace_{run}_{}.csv", m.name()));
+            std::fs::write(&path, trace_csv(setup, &suite, s, m))
+                .with_context(|| format!("writing {}", path.display()))?;
+            println!("wrote {}", path.display());
+        }
+        return Ok(());
+    }
     let t0 = std::time::Instant::now();
     let rows = run_all(setup, &suite, &scenarios, &methods, jobs, true);
     let wall_s = t0.elapsed().as_secs_f64();

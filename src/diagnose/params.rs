@@ -16,7 +16,7 @@
 //! The reported threshold is `‖f̂_lp‖ − residual + σ + margin` (the adaptive threshold on
 //! ‖f̂_lp‖; both sides in rad/s²). `margin` covers the estimation noise of f̂ under gyro noise.
 //! A second test uses seed 000's ball: the observer error e_m = x̂ − y converges to
-//! ‖e_m‖ ≤ r0 = κσ, κ = 2 λmax(P)/λmin(Qₗ); ‖e_m‖ > ball_factor · r0 (held) also detects
+//! ‖e_m‖ ≤ r0 = κσ, κ = 2 λmax(P)/λmin(Qₗ); ‖e_m‖ > ball_factor · r0 + ball_noise (held) also detects
 //! (faults faster than the network can follow).
 
 use serde::{Deserialize, Serialize};
@@ -45,8 +45,12 @@ pub struct DiagnosisParams {
     pub sigma_rad_s2: f64,
     /// Margin for the estimation noise of the low-passed f̂ (rad/s²).
     pub margin_rad_s2: f64,
-    /// Relative model error ρ_A on A(y) y (0.2 = 20 %).
+    /// Relative model error ρ_A on the rate-damping part `I⁻¹ D y` of A(y) y (0.2 = 20 %).
     pub rel_error_a: f64,
+    /// Relative model error ρ_G on the gyroscopic part `−I⁻¹ (y × I y)` of A(y) y (0.2 = 20 %;
+    /// a common factor on the whole inertia leaves this part exact, unequal errors on its
+    /// entries do not).
+    pub rel_error_gyro: f64,
     /// Relative model error ρ_B on B u (0.2 = 20 %).
     pub rel_error_b: f64,
     /// Time constant of the low-pass on f̂ and on the uncertainty terms (s).
@@ -61,6 +65,10 @@ pub struct DiagnosisParams {
     pub exit_ratio: f64,
     /// Factor on seed 000's ball radius r0 = κσ for the ‖e_m‖ test (0 disables the test).
     pub ball_factor: f64,
+    /// Added to ball_factor · r0 (rad/s): r0 bounds the error that the disturbance causes,
+    /// not gyro noise, which e_m = x̂ − y carries directly (0.02 ≈ 4 × ‖n‖ for 0.003 rad/s
+    /// per-axis noise).
+    pub ball_noise_rad_s: f64,
     /// Time constant of the exponentially weighted isolation window (s).
     pub isolation_window_s: f64,
     /// Least fraction of the fault signature's energy that one surface hypothesis must explain
@@ -142,6 +150,7 @@ impl Default for DiagnosisParams {
             sigma_rad_s2: 0.2,
             margin_rad_s2: 0.12,
             rel_error_a: 0.2,
+            rel_error_gyro: 0.2,
             rel_error_b: 0.2,
             filter_tau_s: 0.05,
             arm_s: 2.0,
@@ -149,6 +158,7 @@ impl Default for DiagnosisParams {
             clear_s: 1.0,
             exit_ratio: 0.8,
             ball_factor: 1.0,
+            ball_noise_rad_s: 0.02,
             isolation_window_s: 0.15,
             isolation_fit: 0.8,
             float_tol_rad: 0.03,
@@ -222,7 +232,14 @@ pub const DIAG_PARAMS: &[crate::config::ParamSpec] = &[
         "-",
         0.0,
         2.0,
-        "relative model error ρ_A on A(y) y"
+        "relative model error ρ_A on the rate-damping part I⁻¹ D y of A(y) y"
+    ),
+    p!(
+        "diagnosis.rel_error_gyro",
+        "-",
+        0.0,
+        2.0,
+        "relative model error ρ_G on the gyroscopic part −I⁻¹ (y × I y) of A(y) y"
     ),
     p!(
         "diagnosis.rel_error_b",
@@ -259,6 +276,13 @@ pub const DIAG_PARAMS: &[crate::config::ParamSpec] = &[
         0.0,
         1.0,
         "hysteresis: fraction of the threshold below which a detection clears"
+    ),
+    p!(
+        "diagnosis.ball_noise_rad_s",
+        "rad/s",
+        0.0,
+        10.0,
+        "added to ball_factor · r0 for the ‖e_m‖ test: r0 bounds the disturbance's share of e_m, not the gyro noise in it"
     ),
     p!(
         "diagnosis.ball_factor",
@@ -419,10 +443,11 @@ pub const DIAG_PARAMS: &[crate::config::ParamSpec] = &[
 impl DiagnosisParams {
     /// Check every value against [`DIAG_PARAMS`] and the cross-field rules.
     pub fn validate(&self) -> Result<(), DiagnosisParamsError> {
-        let vals: [(&'static str, f64); 31] = [
+        let vals: [(&'static str, f64); 33] = [
             ("sigma_rad_s2", self.sigma_rad_s2),
             ("margin_rad_s2", self.margin_rad_s2),
             ("rel_error_a", self.rel_error_a),
+            ("rel_error_gyro", self.rel_error_gyro),
             ("rel_error_b", self.rel_error_b),
             ("filter_tau_s", self.filter_tau_s),
             ("arm_s", self.arm_s),
@@ -430,6 +455,7 @@ impl DiagnosisParams {
             ("clear_s", self.clear_s),
             ("exit_ratio", self.exit_ratio),
             ("ball_factor", self.ball_factor),
+            ("ball_noise_rad_s", self.ball_noise_rad_s),
             ("isolation_window_s", self.isolation_window_s),
             ("isolation_fit", self.isolation_fit),
             ("float_tol_rad", self.float_tol_rad),

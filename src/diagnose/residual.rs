@@ -2,24 +2,32 @@
 //! model-uncertainty threshold, debounced (threshold + hold time, hysteresis on release).
 //!
 //! Inputs per step (body FRD): the low-passed fault estimate f̂ (rad/s²), the model terms
-//! `A(y) y` and `B u` (rad/s², low-passed with the same filter so that the comparison is
-//! consistent), the observer error e_m = x̂ − y (rad/s) and `dt_s`.
+//! (rad/s², low-passed with the same filter so that the comparison is consistent): the
+//! rate-damping part `D(y) = I⁻¹ D y` and the gyroscopic part `G(y) = −I⁻¹ (y × I y)` of
+//! `A(y) y`, and `B u`; the observer error e_m = x̂ − y (rad/s) and `dt_s`.
 //! Output: [`ResidualOut`]: residual (rad/s²), the adaptive threshold on ‖f̂‖ (rad/s²), the raw
 //! and the debounced decision.
 //!
-//! Without a fault, f̂ ≈ r + ΔA(y) y + ΔB u with ‖r‖ ≤ σ and relative model errors bounded by
-//! ρ_A, ρ_B. The residual is the distance from f̂ to the set of estimates that model error
-//! alone can produce:
+//! Without a fault, f̂ ≈ r + ΔD(y) + ΔG(y) + ΔB u with ‖r‖ ≤ σ and relative model errors
+//! bounded by ρ_A (damping), ρ_G (gyroscopic) and ρ_B (control). The two parts of A(y) y get
+//! their own bounds because their errors are not proportional: an error common to the whole
+//! inertia scales the damping part and leaves the gyroscopic part exact, so one factor on
+//! A(y) y would both miss the real error's direction and allow one that cannot occur. The
+//! residual is the distance from f̂ to the set of estimates that model error alone can
+//! produce:
 //!
 //! ```text
-//! res = min_{|a| ≤ ρ_A, |c| ≤ ρ_B} ‖f̂ − a·A(y) y − c·B u‖,   fault ⇔ res > σ + margin
+//! res = min_{|a| ≤ ρ_A, |g| ≤ ρ_G, |c| ≤ ρ_B} ‖f̂ − a·D(y) − g·G(y) − c·B u‖,
+//! fault ⇔ res > σ + margin
 //! ```
 //!
-//! (a box-constrained least-squares problem in two variables, solved exactly: interior
-//! solution or the best of the four edges). This is tighter than the triangle bound
-//! `‖f̂‖ > σ + margin + ρ_A‖A y‖ + ρ_B‖B u‖` for faults that do not line up with A y or B u,
-//! and never looser. The reported threshold on ‖f̂‖ is `‖f̂‖ − res + σ + margin`.
-//! A second, independent test uses seed 000's ball: ‖e_m‖ > ball_factor · κσ.
+//! (the distance to a zonotope, solved exactly: 0 inside, else the best of its six faces, each
+//! a box-constrained least-squares problem in two variables). This is tighter than the
+//! triangle bound `‖f̂‖ > σ + margin + ρ_A‖D‖ + ρ_G‖G‖ + ρ_B‖B u‖` for faults that do not line
+//! up with the model terms, and never looser. The reported threshold on ‖f̂‖ is
+//! `‖f̂‖ − res + σ + margin`.
+//! A second, independent test uses seed 000's ball: ‖e_m‖ > ball_factor · κσ + ball_noise
+//! (the noise term because κσ bounds the disturbance's share of e_m, not the gyro noise).
 
 use super::params::{DiagnosisParams, TIME_EPS_S};
 use mavftc_sitl::{Mat3, Vec3};
@@ -75,6 +83,63 @@ pub fn box_distance(f: &Vec3, g: &Vec3, h: &Vec3, ra: f64, rb: f64) -> f64 {
     best
 }
 
+/// Distance from `f` to the zonotope `{a g + b h + c k : |a| ≤ ra, |b| ≤ rb, |c| ≤ rc}`
+/// (exact). Inside (a regular 3×3 solve within the box) it is 0; otherwise the closest point
+/// has at least one coefficient at its bound (on the boundary of a full zonotope; for a flat
+/// one, any point can be moved along the null space until a coefficient reaches its bound),
+/// so it is the best of the six faces, each a [`box_distance`].
+pub fn zonotope_distance(f: &Vec3, g: &Vec3, h: &Vec3, k: &Vec3, ra: f64, rb: f64, rc: f64) -> f64 {
+    if rc == 0.0 || k.norm_squared() == 0.0 {
+        return box_distance(f, g, h, ra, rb);
+    }
+    let m = Mat3::from_columns(&[*g, *h, *k]);
+    let scale = g.norm() * h.norm() * k.norm();
+    if m.determinant().abs() > 1e-12 * scale.max(1e-300) {
+        if let Some(inv) = m.try_inverse() {
+            let c = inv * f;
+            if c[0].abs() <= ra && c[1].abs() <= rb && c[2].abs() <= rc {
+                return 0.0;
+            }
+        }
+    }
+    let mut best = f64::INFINITY;
+    for s in [-1.0, 1.0] {
+        best = best.min(box_distance(&(f - g * (s * ra)), h, k, rb, rc));
+        best = best.min(box_distance(&(f - h * (s * rb)), g, k, ra, rc));
+        best = best.min(box_distance(&(f - k * (s * rc)), g, h, ra, rb));
+    }
+    best
+}
+
+/// The model terms that the model-uncertainty set is built on (rad/s², body FRD).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ModelTerms {
+    /// Rate-damping part of A(y) y: `I⁻¹ D y`.
+    pub damping: Vec3,
+    /// Gyroscopic part of A(y) y: `−I⁻¹ (y × I y)`.
+    pub gyroscopic: Vec3,
+    /// Control term `B u`.
+    pub control: Vec3,
+}
+
+impl ModelTerms {
+    /// Model terms of `model` at rates `y` (rad/s) and deflections `u` (rad).
+    pub fn of(model: &crate::model::ControlModel, y: &Vec3, u: &mavftc_sitl::SurfaceVec) -> Self {
+        Self {
+            damping: model.damping_term(y),
+            gyroscopic: model.gyroscopic_term(y),
+            control: model.b() * u,
+        }
+    }
+
+    /// First-order low-pass towards `x` with gain `a` ∈ (0, 1].
+    pub fn follow(&mut self, x: &Self, a: f64) {
+        self.damping += (x.damping - self.damping) * a;
+        self.gyroscopic += (x.gyroscopic - self.gyroscopic) * a;
+        self.control += (x.control - self.control) * a;
+    }
+}
+
 /// One step's detection result.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ResidualOut {
@@ -96,6 +161,7 @@ pub struct ResidualOut {
 #[derive(Debug, Clone)]
 pub struct ResidualDetector {
     rho_a: f64,
+    rho_g: f64,
     rho_b: f64,
     floor_rad_s2: f64,
     ball_rad_s: f64,
@@ -108,10 +174,12 @@ pub struct ResidualDetector {
 }
 
 impl ResidualDetector {
-    /// `ball_rad_s` is the ‖e_m‖ limit (ball_factor · r0; ∞ disables it).
+    /// `ball_rad_s` is the ‖e_m‖ limit (ball_factor · r0 + ball_noise; ∞ disables it; so does
+    /// ball_factor = 0).
     pub fn new(p: &DiagnosisParams, ball_rad_s: f64) -> Self {
         Self {
             rho_a: p.rel_error_a,
+            rho_g: p.rel_error_gyro,
             rho_b: p.rel_error_b,
             floor_rad_s2: p.sigma_rad_s2 + p.margin_rad_s2,
             ball_rad_s: if p.ball_factor > 0.0 {
@@ -139,10 +207,19 @@ impl ResidualDetector {
         self.floor_rad_s2
     }
 
-    /// One step: `f` = low-passed f̂, `ay` = low-passed A(y) y, `bu` = low-passed B u (rad/s²),
-    /// `e_m` the observer error (rad/s).
-    pub fn step(&mut self, f: &Vec3, ay: &Vec3, bu: &Vec3, e_m: &Vec3, dt_s: f64) -> ResidualOut {
-        let res = box_distance(f, ay, bu, self.rho_a, self.rho_b);
+    /// One step: `f` = low-passed f̂, `terms` = the low-passed model terms (damping part
+    /// `I⁻¹ D y`, gyroscopic part `−I⁻¹ (y × I y)`, `B u`; rad/s²), `e_m` the observer error
+    /// (rad/s).
+    pub fn step(&mut self, f: &Vec3, terms: &ModelTerms, e_m: &Vec3, dt_s: f64) -> ResidualOut {
+        let res = zonotope_distance(
+            f,
+            &terms.damping,
+            &terms.control,
+            &terms.gyroscopic,
+            self.rho_a,
+            self.rho_b,
+            self.rho_g,
+        );
         let fnorm = f.norm();
         let ball_ratio = e_m.norm() / self.ball_rad_s;
         let ratio = (res / self.floor_rad_s2).max(ball_ratio);
@@ -207,11 +284,61 @@ mod tests {
     }
 
     #[test]
+    fn zonotope_distance_is_exact() {
+        let g = Vec3::new(1.0, 0.4, -0.2);
+        let h = Vec3::new(0.3, 1.0, 0.5);
+        let k = Vec3::new(-0.2, 0.3, 1.0);
+        let brute = |f: &Vec3, k: &Vec3| {
+            let n = 60;
+            let mut best = f64::INFINITY;
+            for i in 0..=n {
+                for j in 0..=n {
+                    for l in 0..=n {
+                        let c = |m: usize| -0.3 + 0.6 * m as f64 / n as f64;
+                        best = best.min((f - g * c(i) - h * c(j) - k * c(l)).norm());
+                    }
+                }
+            }
+            best
+        };
+        // Inside, outside, and a flat zonotope (k in the plane of g and h).
+        let flat = g * 0.5 - h * 0.7;
+        for (f, kk) in [
+            (Vec3::new(0.1, -0.1, 0.05), k),
+            (Vec3::new(0.9, -0.4, 0.7), k),
+            (Vec3::new(-0.2, 1.5, -0.9), k),
+            (Vec3::new(0.9, -0.4, 0.7), flat),
+            (Vec3::new(0.2, 0.1, 0.6), flat),
+        ] {
+            let d = zonotope_distance(&f, &g, &h, &kk, 0.3, 0.3, 0.3);
+            let b = brute(&f, &kk);
+            assert!(d <= b + 1e-12 && b - d < 2e-2, "{d} vs {b} for {f}");
+        }
+        assert_eq!(
+            zonotope_distance(&Vec3::new(0.1, -0.1, 0.05), &g, &h, &k, 0.3, 0.3, 0.3),
+            0.0
+        );
+        // ρ = 0 on the third term is the two-term box.
+        let f = Vec3::new(0.9, -0.4, 0.7);
+        assert_eq!(
+            zonotope_distance(&f, &g, &h, &k, 0.3, 0.3, 0.0),
+            box_distance(&f, &g, &h, 0.3, 0.3)
+        );
+    }
+
+    #[test]
     fn ball_radius_of_the_paper() {
         use crate::config::RbfParams;
-        let p = RbfParams::default();
+        // The paper's P and Qₗ at its σ = 0.5: r0 = 2 λmax(P)/λmin(Qₗ) σ ≈ 1.0 rad/s.
+        let p = RbfParams::paper();
         let r0 = ball_radius(&p.p_matrix(), &p.q_lyapunov(), 0.5);
         assert!(r0 > 0.5 && r0 < 5.0, "{r0}");
+        // The default Qₗ = 100 P: r0 = 2 λmax(P)/(100 λmin(P)) σ.
+        let d = RbfParams::default();
+        let r0d = ball_radius(&d.p_matrix(), &d.q_lyapunov(), 0.5);
+        let ev = d.p_matrix().symmetric_eigenvalues();
+        let (lmin, lmax) = (ev.min(), ev.max());
+        assert!((r0d - 2.0 * lmax / (100.0 * lmin) * 0.5).abs() < 1e-12, "{r0d}");
     }
 
     #[test]
@@ -225,30 +352,31 @@ mod tests {
             ..Default::default()
         };
         let mut d = ResidualDetector::new(&p, f64::INFINITY);
-        let z = Vec3::zeros();
+        let z = ModelTerms::default();
+        let zv = Vec3::zeros();
         let big = Vec3::new(0.5, 0.0, 0.0);
         let dt = 0.01;
         // A 30 ms spike does not detect.
         for _ in 0..3 {
-            assert!(!d.step(&big, &z, &z, &z, dt).detected);
+            assert!(!d.step(&big, &z, &zv, dt).detected);
         }
-        d.step(&z, &z, &z, &z, dt);
+        d.step(&zv, &z, &zv, dt);
         // 40 ms above detects on the 4th step.
         let mut when = None;
         for k in 0..10 {
-            if d.step(&big, &z, &z, &z, dt).detected && when.is_none() {
+            if d.step(&big, &z, &zv, dt).detected && when.is_none() {
                 when = Some(k);
             }
         }
         assert_eq!(when, Some(3));
         // Between exit_ratio·thr and thr: stays detected.
         for _ in 0..50 {
-            assert!(d.step(&Vec3::new(0.27, 0.0, 0.0), &z, &z, &z, dt).detected);
+            assert!(d.step(&Vec3::new(0.27, 0.0, 0.0), &z, &zv, dt).detected);
         }
         // Below: clears after clear_s.
         let mut cleared = None;
         for k in 0..20 {
-            if !d.step(&Vec3::new(0.1, 0.0, 0.0), &z, &z, &z, dt).detected && cleared.is_none() {
+            if !d.step(&Vec3::new(0.1, 0.0, 0.0), &z, &zv, dt).detected && cleared.is_none() {
                 cleared = Some(k);
             }
         }
@@ -259,15 +387,18 @@ mod tests {
     fn model_error_is_not_a_fault() {
         let p = DiagnosisParams::default();
         let mut d = ResidualDetector::new(&p, f64::INFINITY);
-        let ay = Vec3::new(-3.0, 0.5, 0.1);
-        let bu = Vec3::new(2.0, -1.0, 0.3);
-        // 20 % error on both terms plus a disturbance at the bound.
-        let f = ay * 0.2 - bu * 0.2 + Vec3::new(0.0, 0.0, 0.2);
+        let t = ModelTerms {
+            damping: Vec3::new(-3.0, 0.5, 0.1),
+            gyroscopic: Vec3::new(0.1, -0.4, 0.05),
+            control: Vec3::new(2.0, -1.0, 0.3),
+        };
+        // 20 % error on every term plus a disturbance at the bound.
+        let f = t.damping * 0.2 - t.gyroscopic * 0.2 - t.control * 0.2 + Vec3::new(0.0, 0.0, 0.2);
         for _ in 0..100 {
-            assert!(!d.step(&f, &ay, &bu, &Vec3::zeros(), 0.01).above);
+            assert!(!d.step(&f, &t, &Vec3::zeros(), 0.01).above);
         }
         let f2 = f + Vec3::new(0.0, 0.0, 0.5);
-        let o = d.step(&f2, &ay, &bu, &Vec3::zeros(), 0.01);
+        let o = d.step(&f2, &t, &Vec3::zeros(), 0.01);
         assert!(o.above && o.f_norm_rad_s2 > o.threshold_rad_s2);
     }
 }

@@ -8,9 +8,10 @@
 //!
 //! Pipeline:
 //! 0. Nothing is decided for `arm_s` after a reset (estimator convergence).
-//! 1. f̂, A(y) y and B u_cmd are low-passed (time constant `filter_tau_s`).
-//! 2. Detection: [`ResidualDetector`] (structured residual against σ + margin and the ρ_A, ρ_B
-//!    model-uncertainty set, plus the ‖e_m‖ > r0 ball test), or, with
+//! 1. f̂, the damping and gyroscopic parts of A(y) y, and B u_cmd are low-passed (time
+//!    constant `filter_tau_s`).
+//! 2. Detection: [`ResidualDetector`] (structured residual against σ + margin and the
+//!    ρ_A, ρ_G, ρ_B model-uncertainty set, plus the ‖e_m‖ > r0 ball test), or, with
 //!    `detector = indicator`, seed 003's d(k) on f̂ against β ([`FaultIndicator`]); both
 //!    debounced by `hold_s` with release after `clear_s` below `exit_ratio` × threshold.
 //! 3. Isolation/classification: when an excursion starts, f̂_lp is frozen as the baseline and
@@ -27,7 +28,7 @@ use super::gyro::GyroMonitor;
 use super::indicator::FaultIndicator;
 use super::isolate::Isolator;
 use super::params::{DetectorKind, DiagnosisParams, DiagnosisParamsError, TIME_EPS_S};
-use super::residual::{ball_radius, ResidualDetector};
+use super::residual::{ball_radius, ModelTerms, ResidualDetector};
 use super::{flags, Diagnoser, Diagnosis, DiagnosisInput, Element, FaultClass};
 use crate::config::RbfParams;
 use crate::model::ControlModel;
@@ -49,8 +50,8 @@ pub struct Seed000Diagnoser {
     /// Time since reset (s), for the arming delay.
     since_reset_s: f64,
     f_lp: Vec3,
-    ay_lp: Vec3,
-    bu_lp: Vec3,
+    /// Low-passed model terms (damping, gyroscopic, control).
+    terms_lp: ModelTerms,
     baseline: Vec3,
     in_excursion: bool,
     // Indicator-mode debounce.
@@ -77,15 +78,17 @@ impl Seed000Diagnoser {
         Ok(Self {
             model,
             params: *params,
-            residual: ResidualDetector::new(params, params.ball_factor * r0),
+            residual: ResidualDetector::new(
+                params,
+                params.ball_factor * r0 + params.ball_noise_rad_s,
+            ),
             indicator: FaultIndicator::new(params.indicator_window, params.indicator_var),
             isolator: Isolator::new(model.b(), model.n_surfaces(), limits_rad, params),
             gyro: GyroMonitor::new(params),
             primed: false,
             since_reset_s: 0.0,
             f_lp: Vec3::zeros(),
-            ay_lp: Vec3::zeros(),
-            bu_lp: Vec3::zeros(),
+            terms_lp: ModelTerms::default(),
             baseline: Vec3::zeros(),
             in_excursion: false,
             ind_above_s: 0.0,
@@ -149,12 +152,10 @@ impl Diagnoser for Seed000Diagnoser {
         let est = input.estimate;
         let y = input.gyro_rad_s;
         let u: SurfaceVec = input.surfaces_rad;
-        let ay = self.model.a(&y) * y;
-        let bu = self.model.b() * u;
+        let terms = ModelTerms::of(&self.model, &y, &u);
         if !self.primed {
             self.f_lp = est.fault_rad_s2;
-            self.ay_lp = ay;
-            self.bu_lp = bu;
+            self.terms_lp = terms;
             self.baseline = self.f_lp;
             self.primed = true;
         } else {
@@ -164,8 +165,7 @@ impl Diagnoser for Seed000Diagnoser {
                 1.0
             };
             self.f_lp += (est.fault_rad_s2 - self.f_lp) * a;
-            self.ay_lp += (ay - self.ay_lp) * a;
-            self.bu_lp += (bu - self.bu_lp) * a;
+            self.terms_lp.follow(&terms, a);
         }
         self.since_reset_s += dt_s;
         if self.since_reset_s < self.params.arm_s - TIME_EPS_S {
@@ -173,13 +173,9 @@ impl Diagnoser for Seed000Diagnoser {
             self.baseline = self.f_lp;
             return Diagnosis::default();
         }
-        let r = self.residual.step(
-            &self.f_lp,
-            &self.ay_lp,
-            &self.bu_lp,
-            &est.residual_rad_s,
-            dt_s,
-        );
+        let r = self
+            .residual
+            .step(&self.f_lp, &self.terms_lp, &est.residual_rad_s, dt_s);
         let d_ind = self.indicator.push(&est.fault_rad_s2).max();
         let (above, detected, residual_norm, threshold) = match self.params.detector {
             DetectorKind::Residual => (r.above, r.detected, r.f_norm_rad_s2, r.threshold_rad_s2),

@@ -23,7 +23,20 @@
 //! (e_m, Ŵ) adds energy every step (the weight loop is a lightly damped oscillator at high γ)
 //! and made f̂ ring at 10-20 Hz in closed loop; the symplectic update does not. Because Euler's O(dt²) term can
 //! still grow ‖Ŵ‖ when the gradient is large, an update that would leave the ball
-//! ‖Ŵ‖ ≤ max(M_w, previous ‖Ŵ‖) is scaled back onto it (discrete projection).
+//! ‖Ŵ‖ ≤ max(M_w, previous ‖Ŵ‖) is scaled back onto it (discrete projection). A sample
+//! interval longer than half the inverse of the fastest error-dynamics rate (max(λmax(H), ω),
+//! below) is split into equal sub-steps with the same y and u (e.g. 2 at 250 Hz with the
+//! defaults, 1 at 1 kHz), so that slow telemetry cannot make the discretisation unstable.
+//!
+//! Weight-loop dynamics: near e_m = 0 (η ≈ constant) the pair (e_m, f̂) obeys
+//! `ë_m + H ė_m + γ‖η‖² P e_m ≈ −ḟ − ṙ` — a second-order loop with ω² ≈ γ‖η‖²λ(P) and
+//! damping set by H = ½ P⁻¹ Qₗ. With γ = 10 and the default network, ‖η‖² ≈ 10.8 and
+//! ω ≈ 65-80 rad/s; the paper's Qₗ gives H ≈ diag(3, 0.6, 3) /s, a damping ratio of
+//! 0.004-0.02: f̂ rings at ≈ 12 Hz on gyro noise and, with ±20 % model mismatch, through the
+//! FTC's compensation (f̂ RMS 0.5 rad/s² against a true lumped term of 0.09 in the arena's
+//! nominal run 4391, surfaces chattering; `mavftc bench --suite full --trace 4391`). The
+//! default Qₗ is therefore `100 P` (H = 50 I, damping ratio ≈ 0.3-0.4); see
+//! [`RbfParams::default`](crate::config::RbfParams).
 //!
 //! Network: `N = g³` nodes whose centres form a `g × g × g` grid over
 //! `[−span, span]³` (rad/s) of the residual space, all with width ζ. The paper does not
@@ -60,6 +73,8 @@ pub struct RbfObserver {
     /// Ŵ̇ from the previous step is applied by recomputing it from these.
     prev_e: Vec3,
     prev_proj: f64,
+    /// Longest integration step (s); longer sample intervals are split.
+    max_substep_s: f64,
 }
 
 impl RbfObserver {
@@ -88,6 +103,17 @@ impl RbfObserver {
             }
         }
         let n = centres.len();
+        // Longest integration step (s): half the inverse of the fastest rate of the error
+        // dynamics, max(λmax(H), ω) with ω² ≤ γ N λmax(P) the weight loop's (η ≤ 1).
+        let lmax = |m: &Mat3| {
+            m.symmetric_eigenvalues()
+                .iter()
+                .cloned()
+                .fold(0.0_f64, f64::max)
+        };
+        let h_sym = 0.5 * (h + h.transpose());
+        let omega = (params.gamma * n as f64 * lmax(&p)).sqrt();
+        let max_substep_s = 0.5 / lmax(&h_sym).max(omega).max(1e-9);
         Self {
             model,
             p,
@@ -105,6 +131,7 @@ impl RbfObserver {
             partial_rate: Vec3::zeros(),
             prev_e: Vec3::zeros(),
             prev_proj: 0.0,
+            max_substep_s,
         }
     }
 
@@ -152,6 +179,18 @@ impl RbfObserver {
         f
     }
 
+    /// After x̂ has moved: e_m, η and f̂ at the measured `y`, and the terms that the next
+    /// (sub-)step needs. Returns (e_m, f̂).
+    #[inline]
+    fn post_step(&mut self, y: &Vec3, a: &Mat3, k: &Mat3) -> (Vec3, Vec3) {
+        let e = self.x_hat - y;
+        let f_hat = self.evaluate(&e);
+        self.partial_rate = a * self.x_hat + k * e + self.model.q();
+        self.prev_e = e;
+        self.prev_proj = (self.p * e).dot(&f_hat);
+        (e, f_hat)
+    }
+
     /// Ŵ += dt·Ŵ̇ with the gradient and projection terms evaluated at the previous step.
     #[inline]
     fn update_weights(&mut self, dt_s: f64) {
@@ -195,27 +234,31 @@ impl FaultEstimator for RbfObserver {
 
     fn step(&mut self, s: &Sample, dt_s: f64) -> Estimate {
         let y = s.gyro_rad_s;
+        let a = self.model.a(&y);
+        let k = -(self.h + a);
         if self.primed {
             // Semi-implicit (symplectic) Euler over the interval: Ŵ first, then x̂ with the
             // f̂ of the updated weights (at the previous η), using the input applied during it.
-            self.update_weights(dt_s);
-            let mut f_new = Vec3::zeros();
-            for (w, &eta) in self.w.iter().zip(&self.eta) {
-                f_new += w * eta;
+            // An interval longer than `max_substep_s` is split (same y and u throughout).
+            let n = (dt_s / self.max_substep_s).ceil().max(1.0);
+            let h_s = dt_s / n;
+            let bu = self.model.b() * s.surfaces_rad;
+            for i in 0..n as usize {
+                if i > 0 {
+                    self.post_step(&y, &a, &k);
+                }
+                self.update_weights(h_s);
+                let mut f_new = Vec3::zeros();
+                for (w, &eta) in self.w.iter().zip(&self.eta) {
+                    f_new += w * eta;
+                }
+                self.x_hat += (self.partial_rate + f_new + bu) * h_s;
             }
-            let x_hat_dot = self.partial_rate + f_new + self.model.b() * s.surfaces_rad;
-            self.x_hat += x_hat_dot * dt_s;
         } else {
             self.x_hat = y;
             self.primed = true;
         }
-        let e = self.x_hat - y;
-        let f_hat = self.evaluate(&e);
-        let a = self.model.a(&y);
-        let k = -(self.h + a);
-        self.partial_rate = a * self.x_hat + k * e + self.model.q();
-        self.prev_e = e;
-        self.prev_proj = (self.p * e).dot(&f_hat);
+        let (e, f_hat) = self.post_step(&y, &a, &k);
         Estimate {
             x_hat_rad_s: self.x_hat,
             fault_rad_s2: f_hat,

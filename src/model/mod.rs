@@ -139,6 +139,23 @@ impl ControlModel {
         }
     }
 
+    /// The rate-damping part of `A(x) x`: `I⁻¹ D x` (rad/s²).
+    #[inline]
+    pub fn damping_term(&self, x: &Vec3) -> Vec3 {
+        self.inertia_inv * (self.damping * x)
+    }
+
+    /// The gyroscopic (rigid-body) part of `A(x) x`: `−I⁻¹ (x × I x)` (rad/s²); zero for a
+    /// rate-loop model. `damping_term(x) + gyroscopic_term(x) = A(x) x`.
+    #[inline]
+    pub fn gyroscopic_term(&self, x: &Vec3) -> Vec3 {
+        if self.gyroscopic {
+            -(self.inertia_inv * (skew(x) * (self.inertia * x)))
+        } else {
+            Vec3::zeros()
+        }
+    }
+
     /// `B` (rad/s² per rad).
     #[inline]
     pub fn b(&self) -> &Effectiveness {
@@ -174,6 +191,19 @@ mod tests {
         af.flight.beta_rad = beta;
         af.aero.cm_0 = 0.01;
         af
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+        #[test]
+        fn damping_plus_gyroscopic_is_a_x(
+            p in -5.0f64..5.0, q in -5.0f64..5.0, r in -5.0f64..5.0,
+        ) {
+            let model = ControlModel::from_airframe(&Airframe::cao2019());
+            let x = Vec3::new(p, q, r);
+            let split = model.damping_term(&x) + model.gyroscopic_term(&x);
+            prop_assert!((split - model.a(&x) * x).norm() <= 1e-12 * (1.0 + split.norm()));
+        }
     }
 
     proptest! {

@@ -240,7 +240,7 @@ fn figures(ftc: &[Row], con: &[Row], n_surf: usize) -> Figures {
 }
 
 /// The JSON summary: the configured observer's figures at top level, and the paper's
-/// observer parameters (γ = 0.01) under `paper_params`.
+/// observer parameters (γ = 0.01, the paper's Qₗ) under `paper_params`.
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {
     pub scenario: &'static str,
@@ -259,6 +259,7 @@ pub struct Summary {
 #[derive(Debug, Clone, Serialize)]
 pub struct PaperFigures {
     pub gamma: f64,
+    pub q_lyapunov: [[f64; 3]; 3],
     #[serde(flatten)]
     pub figures: Figures,
 }
@@ -278,6 +279,7 @@ pub fn run(af: &Airframe, opts: &Options) -> Outcome {
     let contrast = fly(af, opts, FtcVariant::Contrast, &obs);
     let paper = RbfParams {
         gamma: RbfParams::PAPER_GAMMA,
+        q_lyapunov: RbfParams::PAPER_QL,
         ..obs
     };
     let ftc_p = fly(af, opts, FtcVariant::Robust, &paper);
@@ -298,6 +300,7 @@ pub fn run(af: &Airframe, opts: &Options) -> Outcome {
             figures: figures(&ftc, &contrast, n),
             paper_params: PaperFigures {
                 gamma: paper.gamma,
+                q_lyapunov: paper.q_lyapunov,
                 figures: figures(&ftc_p, &con_p, n),
             },
             wall_time_s: 0.0,
