@@ -46,6 +46,24 @@ fn sitl_real_time(port: u16, speedup: f64, sim_s: f64, seed: u64) -> Command {
     c
 }
 
+/// `mavftc run` on `udpout:127.0.0.1:PORT` with `extra` arguments, writing its summary to
+/// `json`, running until [`stop_companion`].
+fn spawn_companion(
+    port: u16,
+    extra: &[&str],
+    json: &std::path::Path,
+    stderr: std::process::Stdio,
+) -> std::process::Child {
+    Command::new(bin())
+        .args(["run", "--connect", &format!("udpout:127.0.0.1:{port}")])
+        .args(extra)
+        .arg("--summary-json")
+        .arg(json)
+        .stderr(stderr)
+        .spawn()
+        .unwrap()
+}
+
 /// Ends a companion that runs without a duration limit, or with one longer than the flight:
 /// SIGINT (Ctrl-C, on which `mavftc run` writes its summary) once the SITL has exited — so a
 /// SITL running behind real time on a loaded machine still has its whole flight watched.
@@ -73,13 +91,12 @@ fn ten_nominal_minutes_no_fault_declared() {
         .unwrap();
     std::thread::sleep(std::time::Duration::from_millis(200));
     // The companion runs until the SITL has flown its whole flight (see `stop_companion`).
-    let mut comp = Command::new(bin())
-        .args(["run", "--connect", &format!("udpout:127.0.0.1:{port}")])
-        .arg("--summary-json")
-        .arg(dir.join("run.json"))
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut comp = spawn_companion(
+        port,
+        &[],
+        &dir.join("run.json"),
+        std::process::Stdio::null(),
+    );
     let st = sitl.wait().unwrap();
     assert!(st.success());
     assert!(stop_companion(&mut comp).success());
@@ -178,23 +195,19 @@ fn lockstep_flight_with(
         .arg(dir.join("sitl.json"))
         .spawn()
         .unwrap();
-    let mut comp = Command::new(bin())
-        .args([
-            "run",
-            "--connect",
-            &format!("udpout:127.0.0.1:{port}"),
+    let mut comp = spawn_companion(
+        port,
+        &[
             "--mode",
             "rates",
             "--set",
             "companion.engage=true",
             "--set",
             "companion.reference_from_boot=true",
-        ])
-        .arg("--summary-json")
-        .arg(dir.join("run.json"))
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
+        ],
+        &dir.join("run.json"),
+        std::process::Stdio::null(),
+    );
     let st = sitl.wait().unwrap();
     let cs = stop_companion(&mut comp);
     assert!(st.success());
@@ -366,13 +379,7 @@ fn every_fault_kind_injected_over_the_wire_is_detected() {
         let log = |f: String| std::fs::File::create(dir.join(f)).unwrap();
         let mut sitl = sitl.stderr(log(format!("sitl{i}.log"))).spawn().unwrap();
         let json = dir.join(format!("run{i}.json"));
-        let mut comp = Command::new(bin())
-            .args(["run", "--connect", &format!("udpout:127.0.0.1:{port}")])
-            .arg("--summary-json")
-            .arg(&json)
-            .stderr(log(format!("run{i}.log")))
-            .spawn()
-            .unwrap();
+        let mut comp = spawn_companion(port, &[], &json, log(format!("run{i}.log")).into());
         let (ack, onset) = gcs_inject(port, at_s, *unit, *ty, *inst);
         assert!(sitl.wait().unwrap().success());
         assert!(stop_companion(&mut comp).success());

@@ -338,7 +338,10 @@ mod tests {
         let r0d = ball_radius(&d.p_matrix(), &d.q_lyapunov(), 0.5);
         let ev = d.p_matrix().symmetric_eigenvalues();
         let (lmin, lmax) = (ev.min(), ev.max());
-        assert!((r0d - 2.0 * lmax / (100.0 * lmin) * 0.5).abs() < 1e-12, "{r0d}");
+        assert!(
+            (r0d - 2.0 * lmax / (100.0 * lmin) * 0.5).abs() < 1e-12,
+            "{r0d}"
+        );
     }
 
     #[test]
