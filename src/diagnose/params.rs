@@ -8,10 +8,16 @@
 //! How the actuator-channel threshold is built (see [`super::residual`]):
 //!
 //! ```text
-//! nominal f̂ ≈ r + ΔA(y) y + ΔB u,   ‖r‖ ≤ σ,   ‖ΔA y‖ ≤ ρ_A ‖A(y) y‖,   ‖ΔB u‖ ≤ ρ_B ‖B u‖
-//! residual  = dist(f̂_lp, {a A(y) y + c B u : |a| ≤ ρ_A, |c| ≤ ρ_B})      (rad/s²)
-//! fault if residual > σ + margin   for hold_s
+//! nominal f̂ ≈ r + ΔD(y) + ΔG(y) + ΔB u,   ‖r‖ ≤ σ,   ΔD = a D, ΔG = g G, ΔB u = c B u,
+//!           |a| ≤ ρ_A, |g| ≤ ρ_G, |c| ≤ ρ_B   (D, G: damping and gyroscopic parts of A(y) y)
+//! residual  = dist(f̂_lp, {a D + g G + c B u})                            (rad/s²)
+//! fault if residual > σ + margin            for hold_s
+//!       or residual > strong_ratio (σ + margin) for strong_hold_s
 //! ```
+//!
+//! The second, shorter debounce is for excursions far above the threshold (a hard-over, a
+//! large stuck angle): the hold time exists to ride out noise and transients that cross the
+//! threshold, and those stay near it.
 //!
 //! The reported threshold is `‖f̂_lp‖ − residual + σ + margin` (the adaptive threshold on
 //! ‖f̂_lp‖; both sides in rad/s²). `margin` covers the estimation noise of f̂ under gyro noise.
@@ -59,6 +65,10 @@ pub struct DiagnosisParams {
     pub arm_s: f64,
     /// Time the residual must stay above threshold before a detection (s).
     pub hold_s: f64,
+    /// A residual this many times the threshold's floor (σ + margin) is a strong excursion…
+    pub strong_ratio: f64,
+    /// …and detects after this shorter hold (s; ≤ hold_s).
+    pub strong_hold_s: f64,
     /// Time the residual must stay below `exit_ratio` × threshold before a detection clears (s).
     pub clear_s: f64,
     /// Hysteresis: a detection clears below this fraction of the threshold.
@@ -119,15 +129,18 @@ impl Default for DiagnosisParams {
     /// Defaults and why:
     /// - σ = 0.2 rad/s²: the largest turbulence level of the arena suites (seed 000's 0.5 is
     ///   a proof bound; with it only faults above ≈ 0.8 rad/s² are detectable).
-    /// - margin 0.12 rad/s²: on top of σ, the part of the RBF's filtered ringing (below) that
-    ///   is not disturbance; the arena's nominal hours measure the false-alarm rate it gives.
-    /// - ρ_A = ρ_B = 0.2: the arena's model mismatch (±20 % on the A y and B u terms).
-    /// - τ = 50 ms, hold 40 ms: detection in ≈ 60-110 ms for a step fault of three times the
-    ///   threshold. Chosen when the RBF weight update was explicit Euler and f̂ rang at
-    ///   10-20 Hz (nominal max ‖f̂_lp‖ 0.47 rad/s² at τ = 15 ms, 0.18 at 50 ms then); with the
-    ///   semi-implicit update the ringing is gone and τ is conservative. Re-tuned against the
-    ///   quick suite on 2026-12-13: τ = 30 ms brings the hard-over median from 107 to 99 ms
-    ///   but stuck-surface isolation from 100 % to 90 % (less settled signature), so 50 ms stays.
+    /// - margin 0.12 rad/s²: on top of σ, the estimation noise of f̂_lp that is not
+    ///   disturbance; the arena's nominal hours measure the false-alarm rate it gives.
+    /// - ρ_A = ρ_G = ρ_B = 0.2: the arena's model mismatch (±20 % on the damping part of A y
+    ///   and on B u; ρ_G for unequal inertia errors, which the arena does not draw).
+    /// - τ = 20 ms, hold 40 ms, strong excursions (3 × σ + margin) 10 ms. History: τ = 50 ms
+    ///   was chosen while f̂ rang at 10-20 Hz (first the explicit Euler weight update, then the
+    ///   almost undamped weight loop of the paper's Qₗ; see `estimate::rbf`); then τ = 30 ms
+    ///   cost stuck-surface isolation (100 → 90 % on the quick suite). With the damped
+    ///   observer (Qₗ = 100 P), on 2026-12-13: quick suite τ 50 → 30 → 20 ms gives median
+    ///   99 → 90 → 82 ms, hard-over 116 → 103 → 95 ms, isolation 99 % throughout; 3000
+    ///   nominal minutes at ±20 % mismatch with τ = 20 ms: 0 false alarms; the full suite's
+    ///   figures are in the README.
     /// - armed 2 s after reset: the RBF weights start at 0 and the loop rings for ≈ 1 s.
     /// - clear after 1 s below 80 % of the threshold (hysteresis).
     /// - r0 factor 1: seed 000's ball as is.
@@ -152,9 +165,11 @@ impl Default for DiagnosisParams {
             rel_error_a: 0.2,
             rel_error_gyro: 0.2,
             rel_error_b: 0.2,
-            filter_tau_s: 0.05,
+            filter_tau_s: 0.02,
             arm_s: 2.0,
             hold_s: 0.04,
+            strong_ratio: 3.0,
+            strong_hold_s: 0.01,
             clear_s: 1.0,
             exit_ratio: 0.8,
             ball_factor: 1.0,
@@ -262,6 +277,20 @@ pub const DIAG_PARAMS: &[crate::config::ParamSpec] = &[
         0.0,
         10.0,
         "residual above threshold this long before detection (debounce)"
+    ),
+    p!(
+        "diagnosis.strong_ratio",
+        "-",
+        1.0,
+        1e3,
+        "a residual above this many times σ + margin is a strong excursion (shorter debounce)"
+    ),
+    p!(
+        "diagnosis.strong_hold_s",
+        "s",
+        0.0,
+        10.0,
+        "debounce of a strong excursion (s; must be ≤ hold_s)"
     ),
     p!(
         "diagnosis.clear_s",
@@ -443,7 +472,7 @@ pub const DIAG_PARAMS: &[crate::config::ParamSpec] = &[
 impl DiagnosisParams {
     /// Check every value against [`DIAG_PARAMS`] and the cross-field rules.
     pub fn validate(&self) -> Result<(), DiagnosisParamsError> {
-        let vals: [(&'static str, f64); 33] = [
+        let vals: [(&'static str, f64); 35] = [
             ("sigma_rad_s2", self.sigma_rad_s2),
             ("margin_rad_s2", self.margin_rad_s2),
             ("rel_error_a", self.rel_error_a),
@@ -452,6 +481,8 @@ impl DiagnosisParams {
             ("filter_tau_s", self.filter_tau_s),
             ("arm_s", self.arm_s),
             ("hold_s", self.hold_s),
+            ("strong_ratio", self.strong_ratio),
+            ("strong_hold_s", self.strong_hold_s),
             ("clear_s", self.clear_s),
             ("exit_ratio", self.exit_ratio),
             ("ball_factor", self.ball_factor),
@@ -503,6 +534,15 @@ impl DiagnosisParams {
                 reason: format!(
                     "must be below degraded_enter ({}) for hysteresis, got {}",
                     self.degraded_enter, self.degraded_exit
+                ),
+            });
+        }
+        if self.strong_hold_s > self.hold_s {
+            return Err(DiagnosisParamsError {
+                key: "strong_hold_s",
+                reason: format!(
+                    "must be ≤ hold_s ({} s): a strong excursion detects no later than a weak one, got {}",
+                    self.hold_s, self.strong_hold_s
                 ),
             });
         }

@@ -166,9 +166,12 @@ pub struct ResidualDetector {
     floor_rad_s2: f64,
     ball_rad_s: f64,
     hold_s: f64,
+    strong_ratio: f64,
+    strong_hold_s: f64,
     clear_s: f64,
     exit_ratio: f64,
     above_s: f64,
+    strong_s: f64,
     below_s: f64,
     detected: bool,
 }
@@ -188,9 +191,12 @@ impl ResidualDetector {
                 f64::INFINITY
             },
             hold_s: p.hold_s,
+            strong_ratio: p.strong_ratio,
+            strong_hold_s: p.strong_hold_s,
             clear_s: p.clear_s,
             exit_ratio: p.exit_ratio,
             above_s: 0.0,
+            strong_s: 0.0,
             below_s: 0.0,
             detected: false,
         }
@@ -198,6 +204,7 @@ impl ResidualDetector {
 
     pub fn reset(&mut self) {
         self.above_s = 0.0;
+        self.strong_s = 0.0;
         self.below_s = 0.0;
         self.detected = false;
     }
@@ -229,7 +236,16 @@ impl ResidualDetector {
         } else {
             self.above_s = 0.0;
         }
-        if !self.detected && above && self.above_s >= self.hold_s - TIME_EPS_S {
+        // A strong excursion (the structured residual far above its floor) has its own,
+        // shorter debounce; the ball test keeps the normal one.
+        if res > self.strong_ratio * self.floor_rad_s2 {
+            self.strong_s += dt_s;
+        } else {
+            self.strong_s = 0.0;
+        }
+        let held = self.above_s >= self.hold_s - TIME_EPS_S
+            || self.strong_s >= self.strong_hold_s - TIME_EPS_S;
+        if !self.detected && above && held {
             self.detected = true;
             self.below_s = 0.0;
         } else if self.detected {
@@ -384,6 +400,31 @@ mod tests {
             }
         }
         assert_eq!(cleared, Some(9));
+    }
+
+    #[test]
+    fn strong_excursion_has_the_shorter_hold() {
+        let p = DiagnosisParams {
+            sigma_rad_s2: 0.2,
+            margin_rad_s2: 0.1,
+            hold_s: 0.04,
+            strong_ratio: 3.0,
+            strong_hold_s: 0.01,
+            ..Default::default()
+        };
+        let z = ModelTerms::default();
+        let zv = Vec3::zeros();
+        let dt = 0.005;
+        let first = |f: Vec3| {
+            let mut d = ResidualDetector::new(&p, f64::INFINITY);
+            (0..20).find(|_| d.step(&f, &z, &zv, dt).detected)
+        };
+        // 2× the floor (0.6): the normal 40 ms hold, detected on the 8th step.
+        assert_eq!(first(Vec3::new(0.6, 0.0, 0.0)), Some(7));
+        // 4× the floor (1.2): 10 ms, the 2nd step.
+        assert_eq!(first(Vec3::new(1.2, 0.0, 0.0)), Some(1));
+        // Exactly at 3× is not strong.
+        assert_eq!(first(Vec3::new(0.9, 0.0, 0.0)), Some(7));
     }
 
     #[test]
