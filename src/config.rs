@@ -74,6 +74,21 @@ pub const PARAMS: &[ParamSpec] = &[
     p!("ftc.allocator", "-", 0, 1, "\"pinv\" (B⁺ then clip), \"redistributed\" (clip and re-allocate the rest), \"prioritised\" (redistributed; roll/pitch before yaw when unattainable)"),
 ];
 
+/// `k m`, element by element (for constants derived from other constants).
+const fn scaled(m: [[f64; 3]; 3], k: f64) -> [[f64; 3]; 3] {
+    let mut out = [[0.0; 3]; 3];
+    let mut i = 0;
+    while i < 3 {
+        let mut j = 0;
+        while j < 3 {
+            out[i][j] = k * m[i][j];
+            j += 1;
+        }
+        i += 1;
+    }
+    out
+}
+
 /// RBF adaptive observer parameters (seed 000 eqs. 9-19).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -94,11 +109,7 @@ impl RbfParams {
     pub const PAPER_QL: [[f64; 3]; 3] =
         [[300.0, 20.0, 10.0], [20.0, 60.0, 0.0], [10.0, 0.0, 300.0]];
     /// The default Qₗ = 100 P (see [`RbfParams::default`]).
-    pub const DEFAULT_QL: [[f64; 3]; 3] = [
-        [4900.0, 700.0, 0.0],
-        [700.0, 5000.0, 700.0],
-        [0.0, 700.0, 5000.0],
-    ];
+    pub const DEFAULT_QL: [[f64; 3]; 3] = scaled(Self::PAPER_P, 100.0);
     /// The paper's γ.
     pub const PAPER_GAMMA: f64 = 0.01;
 

@@ -287,12 +287,18 @@ pub fn fly(
             wrap_pi(euler[2] - er[2]),
         );
         // The lumped fault the observer should see: true plant minus model (no disturbance).
-        let f_true = if k > 0 && actuator_fault {
+        // True plant minus model (no disturbance); computed only when something uses it.
+        let lumped_true = if actuator_fault || trace.is_some() {
             sim.plant().rates_dot(
                 &st.rates_rad_s,
                 &st.effective_rad,
                 &st.additive_fault_rad_s2,
             ) - model.rhs(&st.rates_rad_s, &pos_prev)
+        } else {
+            Vec3::zeros()
+        };
+        let f_true = if k > 0 && actuator_fault {
+            lumped_true
         } else {
             Vec3::zeros()
         };
@@ -305,11 +311,6 @@ pub fn fly(
             n_m += 1;
         }
         if let Some(tr) = trace.as_deref_mut() {
-            let lumped_true = sim.plant().rates_dot(
-                &st.rates_rad_s,
-                &st.effective_rad,
-                &st.additive_fault_rad_s2,
-            ) - model.rhs(&st.rates_rad_s, &pos_prev);
             tr.push(TraceRow {
                 t_s: t,
                 f_true,

@@ -138,8 +138,10 @@ impl Default for DiagnosisParams {
     ///   almost undamped weight loop of the paper's Qₗ; see `estimate::rbf`); then τ = 30 ms
     ///   cost stuck-surface isolation (100 → 90 % on the quick suite). With the damped
     ///   observer (Qₗ = 100 P), on 2026-12-13: quick suite τ 50 → 30 → 20 ms gives median
-    ///   99 → 90 → 82 ms, hard-over 116 → 103 → 95 ms, isolation 99 % throughout; 3000
-    ///   nominal minutes at ±20 % mismatch with τ = 20 ms: 0 false alarms; the full suite's
+    ///   99 → 90 → 82 ms, hard-over 116 → 103 → 95 ms, isolation 99 % throughout
+    ///   (`mavftc bench --suite quick --methods rbf --set diagnosis.filter_tau_s=T`); 3000
+    ///   nominal minutes at ±20 % mismatch with τ = 20 ms: 0 false alarms
+    ///   (`mavftc bench --suite arena/suites/nominal20.toml --methods rbf`); the full suite's
     ///   figures are in the README.
     /// - armed 2 s after reset: the RBF weights start at 0 and the loop rings for ≈ 1 s.
     /// - clear after 1 s below 80 % of the threshold (hysteresis).
