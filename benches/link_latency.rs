@@ -146,6 +146,17 @@ fn drive(
     (lat, n, got.len() as u64)
 }
 
+/// CPU time of the calling thread (s).
+fn thread_cpu_s() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: a valid timespec; CLOCK_THREAD_CPUTIME_ID exists on Linux.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
 fn epoch() -> Instant {
     static E: std::sync::OnceLock<Instant> = std::sync::OnceLock::new();
     *E.get_or_init(Instant::now)
@@ -154,49 +165,56 @@ fn epoch() -> Instant {
 struct Running {
     peer: String,
     stop: tokio::sync::oneshot::Sender<()>,
-    done: std::thread::JoinHandle<Option<RunSummary>>,
+    done: std::thread::JoinHandle<(Option<RunSummary>, f64)>,
+    started: Instant,
 }
 
-fn start_companion() -> Running {
+fn start_companion(poll_window_us: f64) -> Running {
     let port = UdpSocket::bind("127.0.0.1:0")
         .unwrap()
         .local_addr()
         .unwrap()
         .port();
     let (stop, rx) = tokio::sync::oneshot::channel::<()>();
+    let mut cfg = Config::default();
+    cfg.companion.poll_window_us = poll_window_us;
     let done = std::thread::spawn(move || {
         let rt = tokio::runtime::Builder::new_current_thread()
             .enable_all()
             .build()
             .unwrap();
         let addr = format!("udpin:127.0.0.1:{port}").parse().unwrap();
-        rt.block_on(mavftc::link::run::run_companion(
-            &addr,
-            Airframe::cao2019(),
-            &Config::default(),
-            OutputMode::Rates,
-            None,
-            async {
-                let _ = rx.await;
-            },
-        ))
-        .ok()
+        let cpu0 = thread_cpu_s();
+        let r = rt
+            .block_on(mavftc::link::run::run_companion(
+                &addr,
+                Airframe::cao2019(),
+                &cfg,
+                OutputMode::Rates,
+                None,
+                async {
+                    let _ = rx.await;
+                },
+            ))
+            .ok();
+        (r, thread_cpu_s() - cpu0)
     });
     std::thread::sleep(Duration::from_millis(200));
     Running {
         peer: format!("127.0.0.1:{port}"),
         stop,
         done,
+        started: Instant::now(),
     }
 }
 
 impl Running {
-    fn finish(self) -> RunSummary {
+    /// Stop the companion: its summary and the share of one core its thread used.
+    fn finish(self) -> (RunSummary, f64) {
         let _ = self.stop.send(());
-        self.done
-            .join()
-            .expect("companion thread")
-            .expect("companion run")
+        let wall = self.started.elapsed().as_secs_f64();
+        let (r, cpu) = self.done.join().expect("companion thread");
+        (r.expect("companion run"), cpu / wall)
     }
 }
 
@@ -260,37 +278,27 @@ fn sans_io_cost(n: usize) -> (f64, f64) {
     (percentile(&mut times, 0.5), percentile(&mut times, 0.99))
 }
 
-fn main() {
-    let (c50, c99) = sans_io_cost(20_000);
-    println!("companion work per gyro datagram without sockets (parse, decode, estimators, FTC, encode): p50 {c50:6.2} µs  p99 {c99:6.2} µs");
-    let secs: f64 = std::env::var("MAVFTC_LAT_SECONDS")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(60.0);
-    // Baseline: UDP echo.
-    let echo = UdpSocket::bind("127.0.0.1:0").unwrap();
-    let echo_addr = echo.local_addr().unwrap().to_string();
-    std::thread::spawn(move || {
-        let mut b = [0u8; 4096];
-        while let Ok((n, from)) = echo.recv_from(&mut b) {
-            let _ = echo.send_to(&b[..n], from);
-        }
-    });
-    let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
-    let (mut base, _, _) = drive(&sock, &echo_addr, 1000.0, secs.min(10.0), true);
-    let (b50, b99) = (percentile(&mut base, 0.5), percentile(&mut base, 0.99));
-    println!(
-        "UDP echo baseline round trip, 1 kHz for {:.0} s: p50 {b50:7.1} µs  p99 {b99:7.1} µs",
-        secs.min(10.0)
-    );
+/// The poll window (µs) of the second 1 kHz run (`companion.poll_window_us`).
+const POLL_US: f64 = 200.0;
 
-    let c = start_companion();
+/// The 1 kHz run: print the companion's added latency and the round trip.
+fn one_khz(secs: f64, poll_us: f64, b50: f64, b99: f64) {
+    let c = start_companion(poll_us);
     let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
     // Warm-up: heartbeat and a second of data.
     let _ = drive(&sock, &c.peer, 1000.0, 1.0, false);
     let (mut lat, sent, got) = drive(&sock, &c.peer, 1000.0, secs, false);
-    let summary = c.finish();
+    let (summary, cpu) = c.finish();
     let l = summary.setpoint_latency;
+    let how = if poll_us > 0.0 {
+        format!("companion.poll_window_us = {poll_us:.0}")
+    } else {
+        "default config (no polling)".to_string()
+    };
+    println!(
+        "--- {how}: companion thread used {:.1} % of one core",
+        cpu * 100.0
+    );
     println!(
         "added by the companion (datagram in → setpoint out, in process, {} setpoints incl. 1 s warm-up): p50 {:6.1} µs  p99 {:6.1} µs  p99.9 {:6.1} µs  max {:7.1} µs  (target p99 ≤ 50 µs)",
         l.count, l.p50_us, l.p99_us, l.p999_us, l.max_us
@@ -323,13 +331,42 @@ fn main() {
         summary.reports_dropped,
         summary.frames.crc_errors + summary.frames.malformed + summary.frames.unknown_ids
     );
+}
+
+fn main() {
+    let (c50, c99) = sans_io_cost(20_000);
+    println!("companion work per gyro datagram without sockets (parse, decode, estimators, FTC, encode): p50 {c50:6.2} µs  p99 {c99:6.2} µs");
+    let secs: f64 = std::env::var("MAVFTC_LAT_SECONDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(60.0);
+    // Baseline: UDP echo.
+    let echo = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let echo_addr = echo.local_addr().unwrap().to_string();
+    std::thread::spawn(move || {
+        let mut b = [0u8; 4096];
+        while let Ok((n, from)) = echo.recv_from(&mut b) {
+            let _ = echo.send_to(&b[..n], from);
+        }
+    });
+    let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let (mut base, _, _) = drive(&sock, &echo_addr, 1000.0, secs.min(10.0), true);
+    let (b50, b99) = (percentile(&mut base, 0.5), percentile(&mut base, 0.99));
+    println!(
+        "UDP echo baseline round trip, 1 kHz for {:.0} s: p50 {b50:7.1} µs  p99 {b99:7.1} µs",
+        secs.min(10.0)
+    );
+
+    for poll_us in [0.0, POLL_US] {
+        one_khz(secs, poll_us, b50, b99);
+    }
     let mut best = 0.0;
     for rate in [2000.0, 5000.0, 10_000.0, 20_000.0, 40_000.0] {
-        let c = start_companion();
+        let c = start_companion(0.0);
         let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
         let _ = drive(&sock, &c.peer, 1000.0, 0.5, false);
         let (_, sent, got) = drive(&sock, &c.peer, rate, 2.0, false);
-        let s = c.finish();
+        let (s, _) = c.finish();
         println!(
             "input {rate:6.0} Hz for 2 s: sent {sent}, setpoints received {got}, missing {}; companion p99 {:.1} µs",
             sent.saturating_sub(got),

@@ -239,3 +239,103 @@ async fn serial_over_socat_pty_pair() {
     let _ = socat.kill();
     let _ = socat.wait();
 }
+
+/// The companion over real UDP with `companion.poll_window_us` set: every gyro datagram at
+/// 1 kHz still gets its setpoint, reports still go out between them, the rate is learnt, and
+/// the run ends promptly when asked to (the poll window blocks the runtime only briefly).
+#[test]
+fn companion_with_poll_window_answers_every_sample_and_stops_promptly() {
+    use mavftc::config::Config;
+    use mavftc::link::companion::OutputMode;
+    use std::net::UdpSocket;
+    use std::time::{Duration, Instant};
+    let port = free_port();
+    let mut cfg = Config::default();
+    cfg.companion.poll_window_us = 200.0;
+    let (stop, stop_rx) = tokio::sync::oneshot::channel::<()>();
+    let companion = std::thread::spawn(move || {
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+            .unwrap();
+        let addr: Address = format!("udpin:127.0.0.1:{port}").parse().unwrap();
+        rt.block_on(mavftc::link::run::run_companion(
+            &addr,
+            mavftc::sitl::Airframe::cao2019(),
+            &cfg,
+            OutputMode::Rates,
+            None,
+            async {
+                let _ = stop_rx.await;
+            },
+        ))
+        .unwrap()
+    });
+    std::thread::sleep(Duration::from_millis(200));
+    let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let peer = format!("127.0.0.1:{port}");
+    sock.set_read_timeout(Some(Duration::from_millis(1)))
+        .unwrap();
+    let hb = frame(&mapping::sitl_heartbeat(0, true));
+    sock.send_to(&hb, &peer).unwrap();
+    sock.send_to(
+        &frame(&mapping::servo_output_raw(1_000, &[1500; 16])),
+        &peer,
+    )
+    .unwrap();
+    let (mut setpoints, mut statuses) = (0u64, 0u64);
+    let mut parser = FrameParser::new();
+    let mut buf = [0u8; 4096];
+    let n = 1000u64;
+    let start = Instant::now();
+    for k in 0..n {
+        let due = start + Duration::from_micros(k * 1000);
+        // Read what came back while waiting for the next sample's time.
+        loop {
+            if let Ok(len) = sock.recv(&mut buf) {
+                parser.push(&buf[..len]);
+                while let Some((_, m, _)) = parser.next_frame() {
+                    match m {
+                        MavMessage::SET_ATTITUDE_TARGET(_) => setpoints += 1,
+                        MavMessage::FTC_STATUS(_) => statuses += 1,
+                        _ => {}
+                    }
+                }
+            }
+            if Instant::now() >= due {
+                break;
+            }
+        }
+        let g = frame(&mapping::highres_imu(
+            10_000 + k * 1000,
+            &Vec3::new(0.01, 0.0, 0.0),
+        ));
+        sock.send_to(&g, &peer).unwrap();
+    }
+    let drain_end = Instant::now() + Duration::from_millis(300);
+    while Instant::now() < drain_end {
+        if let Ok(len) = sock.recv(&mut buf) {
+            parser.push(&buf[..len]);
+            while let Some((_, m, _)) = parser.next_frame() {
+                match m {
+                    MavMessage::SET_ATTITUDE_TARGET(_) => setpoints += 1,
+                    MavMessage::FTC_STATUS(_) => statuses += 1,
+                    _ => {}
+                }
+            }
+        }
+    }
+    let asked = Instant::now();
+    stop.send(()).unwrap();
+    let summary = companion.join().unwrap();
+    let stop_s = asked.elapsed().as_secs_f64();
+    assert_eq!(summary.counters.gyro_samples, n);
+    assert_eq!(summary.counters.setpoints_sent, n);
+    assert_eq!(setpoints, n, "every gyro sample answered over the socket");
+    assert!(
+        statuses >= 5,
+        "reports go out between samples: {statuses} FTC_STATUS in 1.3 s"
+    );
+    assert_eq!(summary.reports_dropped, 0);
+    assert!(stop_s < 0.5, "stopped {stop_s:.3} s after being asked");
+}

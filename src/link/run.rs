@@ -242,8 +242,17 @@ pub async fn run_companion(
     let mut reports_dropped = 0u64;
     let mut latency = LatencyHistogram::new();
     let mut ready = LatencyHistogram::new();
+    let poll_window = std::time::Duration::from_secs_f64(cfg.companion.poll_window_us * 1e-6);
+    #[cfg(unix)]
+    let poll_fd = link.udp_fd().filter(|_| !poll_window.is_zero());
+    #[cfg(not(unix))]
+    let poll_fd: Option<i32> = None;
+    let mut arrivals = ArrivalPredictor::default();
     tokio::pin!(shutdown);
     loop {
+        let window = poll_fd
+            .and(arrivals.window(poll_window))
+            .filter(|&(_, give_up)| std::time::Instant::now() < give_up);
         tokio::select! {
             biased;
             _ = &mut shutdown => break,
@@ -294,6 +303,7 @@ pub async fn run_companion(
                 }
                 if setpoint {
                     latency.record_s(rx.elapsed().as_secs_f64());
+                    arrivals.on_arrival(rx);
                 }
             }
             _ = tick.tick() => {
@@ -312,6 +322,9 @@ pub async fn run_companion(
                     sender.send_one(&mut link, ids, &m).await;
                 }
             }
+            // Nothing queued and the next gyro datagram due soon: poll for it (see
+            // `companion.poll_window_us`); a datagram wins the next turn's biased select.
+            _ = poll_for_datagram(poll_fd, window), if window.is_some() && low.is_empty() => {}
         }
     }
     // Whatever is still queued goes out before the summary (a clean end loses nothing).
@@ -336,6 +349,109 @@ pub async fn run_companion(
         detections: std::mem::take(&mut comp.detections),
         events: std::mem::take(&mut comp.events),
     })
+}
+
+/// Sleep in `ppoll` until the window opens (or a datagram comes), then keep the thread awake
+/// until the window closes, yielding so that the runtime polls the socket at every turn
+/// (tokio's `yield_now` defers the task's wake until the I/O driver has been polled with a
+/// zero timeout, so a datagram that came is seen at the next turn and wins the biased select,
+/// which drops this future).
+/// The blocking part is bounded by [`MAX_POLL_PERIOD`]; the companion's runtime has this one
+/// task, so nothing else waits on it.
+#[cfg(unix)]
+async fn poll_for_datagram(
+    fd: Option<std::os::fd::RawFd>,
+    window: Option<(std::time::Instant, std::time::Instant)>,
+) {
+    let (Some(fd), Some((open, close))) = (fd, window) else {
+        return;
+    };
+    let now = std::time::Instant::now();
+    if now < open {
+        if let Err(e) = super::transport::wait_readable(fd, (open - now).min(MAX_POLL_PERIOD)) {
+            tracing::debug!("ppoll: {e}");
+            return;
+        }
+    }
+    // Yield at least once even when `ppoll` saw the datagram: the runtime learns of it only
+    // when its driver runs, and the receive branch then takes it.
+    loop {
+        tokio::task::yield_now().await;
+        if std::time::Instant::now() >= close {
+            break;
+        }
+    }
+}
+
+#[cfg(not(unix))]
+async fn poll_for_datagram(
+    _fd: Option<i32>,
+    _window: Option<(std::time::Instant, std::time::Instant)>,
+) {
+}
+
+/// Gyro streams slower than this period are never polled for (the wait before the window
+/// would hold the runtime too long).
+pub const MAX_POLL_PERIOD: std::time::Duration = std::time::Duration::from_millis(20);
+
+/// When the next gyro datagram is due, from the arrival times of those before it (wall
+/// clock, the companion's own `Instant`s): an average of the inter-arrival time that ignores
+/// single outliers (a late or bunched datagram) and adopts a new rate after
+/// [`ArrivalPredictor::ADOPT_AFTER`] intervals in a row disagree with the old one.
+#[derive(Debug, Clone, Default)]
+pub struct ArrivalPredictor {
+    last: Option<std::time::Instant>,
+    period_s: Option<f64>,
+    disagreeing: u32,
+}
+
+impl ArrivalPredictor {
+    /// Consecutive intervals outside [period / 2, 2 × period] after which the rate is re-learnt.
+    pub const ADOPT_AFTER: u32 = 8;
+    /// Weight of a new interval in the running average.
+    const GAIN: f64 = 0.05;
+
+    /// A gyro datagram (one that produced a setpoint) arrived at `t`.
+    pub fn on_arrival(&mut self, t: std::time::Instant) {
+        if let Some(last) = self.last {
+            let dt = t.saturating_duration_since(last).as_secs_f64();
+            match self.period_s {
+                Some(p) if dt > 0.5 * p && dt < 2.0 * p => {
+                    self.period_s = Some(p + Self::GAIN * (dt - p));
+                    self.disagreeing = 0;
+                }
+                Some(_) => {
+                    self.disagreeing += 1;
+                    if self.disagreeing >= Self::ADOPT_AFTER {
+                        self.period_s = Some(dt);
+                        self.disagreeing = 0;
+                    }
+                }
+                None if dt > 0.0 => self.period_s = Some(dt),
+                None => {}
+            }
+        }
+        self.last = Some(t);
+    }
+
+    /// The expected inter-arrival time (s), once learnt.
+    pub fn period_s(&self) -> Option<f64> {
+        self.period_s
+    }
+
+    /// (open, close): `half_width` either side of the next expected arrival; None before the
+    /// rate is learnt, for a zero width, or for streams slower than [`MAX_POLL_PERIOD`].
+    pub fn window(
+        &self,
+        half_width: std::time::Duration,
+    ) -> Option<(std::time::Instant, std::time::Instant)> {
+        let (last, p) = (self.last?, self.period_s?);
+        if half_width.is_zero() || p > MAX_POLL_PERIOD.as_secs_f64() {
+            return None;
+        }
+        let due = last + std::time::Duration::from_secs_f64(p);
+        Some((due.checked_sub(half_width).unwrap_or(due), due + half_width))
+    }
 }
 
 /// Capacity of the companion's low-priority output queue (messages). At the default report
@@ -533,4 +649,45 @@ pub async fn run_sitl(
         },
         ap,
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::{Duration, Instant};
+
+    #[test]
+    fn arrival_predictor_learns_the_rate_ignores_outliers_and_adopts_a_new_rate() {
+        let t0 = Instant::now();
+        let at = |us: u64| t0 + Duration::from_micros(us);
+        let mut p = ArrivalPredictor::default();
+        let w = Duration::from_micros(100);
+        assert!(p.window(w).is_none(), "nothing learnt yet");
+        p.on_arrival(at(0));
+        assert!(p.window(w).is_none(), "one arrival gives no rate");
+        for k in 1..=50 {
+            p.on_arrival(at(k * 1000));
+        }
+        assert!((p.period_s().unwrap() - 1e-3).abs() < 1e-9);
+        let (open, close) = p.window(w).unwrap();
+        assert_eq!(open, at(50_900));
+        assert_eq!(close, at(51_100));
+        assert!(p.window(Duration::ZERO).is_none(), "zero width: never poll");
+        // One late datagram (3 ms gap) is not a new rate.
+        p.on_arrival(at(54_000));
+        assert!((p.period_s().unwrap() - 1e-3).abs() < 1e-9);
+        // The stream slows to 4 ms: adopted after ADOPT_AFTER intervals in a row.
+        let mut t = 54_000;
+        for _ in 0..ArrivalPredictor::ADOPT_AFTER {
+            t += 4000;
+            p.on_arrival(at(t));
+        }
+        assert!((p.period_s().unwrap() - 4e-3).abs() < 1e-9);
+        // Slower than MAX_POLL_PERIOD: no window.
+        for _ in 0..ArrivalPredictor::ADOPT_AFTER {
+            t += 50_000;
+            p.on_arrival(at(t));
+        }
+        assert!(p.window(w).is_none());
+    }
 }

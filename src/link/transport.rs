@@ -230,6 +230,17 @@ impl Link {
         }
     }
 
+    /// The UDP socket's descriptor, for [`wait_readable`] (None for TCP and serial, where
+    /// the companion does not poll).
+    #[cfg(unix)]
+    pub fn udp_fd(&self) -> Option<std::os::fd::RawFd> {
+        use std::os::fd::AsRawFd;
+        match &self.kind {
+            Kind::Udp { sock, .. } => Some(sock.as_raw_fd()),
+            _ => None,
+        }
+    }
+
     /// Whether [`Link::try_recv`] can see data on this link (UDP and TCP, not serial).
     pub fn can_try_recv(&self) -> bool {
         !matches!(
@@ -302,6 +313,45 @@ fn accept_peer(
         peers.push(from);
     }
     true
+}
+
+/// Block the calling thread until `fd` is readable or `timeout` has passed (nanosecond
+/// timeout, `ppoll(2)`; subject to the thread's timer slack, 50 µs by default on Linux).
+/// Returns whether the descriptor is readable. A zero timeout only checks. This blocks: it is
+/// meant for the companion's single-task runtime, which has nothing else to run meanwhile
+/// (see `companion.poll_window_us`).
+#[cfg(target_os = "linux")]
+pub fn wait_readable(fd: std::os::fd::RawFd, timeout: std::time::Duration) -> io::Result<bool> {
+    let mut pfd = libc::pollfd {
+        fd,
+        events: libc::POLLIN,
+        revents: 0,
+    };
+    let ts = libc::timespec {
+        tv_sec: timeout.as_secs() as libc::time_t,
+        tv_nsec: timeout.subsec_nanos() as libc::c_long,
+    };
+    // SAFETY: one valid pollfd, a valid timespec, no signal mask.
+    let r = unsafe { libc::ppoll(&mut pfd, 1, &ts, std::ptr::null()) };
+    match r {
+        n if n > 0 => Ok(pfd.revents & libc::POLLIN != 0),
+        0 => Ok(false),
+        _ => {
+            let e = io::Error::last_os_error();
+            if e.kind() == io::ErrorKind::Interrupted {
+                Ok(false)
+            } else {
+                Err(e)
+            }
+        }
+    }
+}
+
+/// Other systems: no precise wait; report "not readable" at once (the caller then spins or
+/// falls back to its ordinary receive).
+#[cfg(all(unix, not(target_os = "linux")))]
+pub fn wait_readable(_fd: std::os::fd::RawFd, _timeout: std::time::Duration) -> io::Result<bool> {
+    Ok(false)
 }
 
 #[cfg(test)]
