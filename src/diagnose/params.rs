@@ -81,6 +81,13 @@ pub struct DiagnosisParams {
     pub ball_noise_rad_s: f64,
     /// Time constant of the exponentially weighted isolation window (s).
     pub isolation_window_s: f64,
+    /// The isolation window takes samples for this long after an excursion begins (s); the
+    /// verdict then holds until the excursion ends. The signature is f̂ minus its value before
+    /// the excursion, so the model error's drift with the manoeuvre (and with the FTC's
+    /// reaction) grows in it with time; long enough for the command to move (classification),
+    /// short of that drift. Set against the full suite's fault runs (isolation 97.5 → 98.3 %,
+    /// classification 87.3 → 88.5 %; 0.7 s: 98.6 % but 80.7 %, 2 s: 97.6 %).
+    pub isolation_settle_s: f64,
     /// Least fraction of the fault signature's energy that one surface hypothesis must explain
     /// (a lower bar applies to a signature of fixed direction: see `diagnose::isolate`).
     pub isolation_fit: f64,
@@ -177,6 +184,7 @@ impl Default for DiagnosisParams {
             ball_factor: 1.0,
             ball_noise_rad_s: 0.02,
             isolation_window_s: 0.15,
+            isolation_settle_s: 1.0,
             isolation_fit: 0.8,
             float_tol_rad: 0.03,
             hardover_frac: 0.9,
@@ -330,6 +338,13 @@ pub const DIAG_PARAMS: &[crate::config::ParamSpec] = &[
         "time constant of the exponentially weighted isolation window"
     ),
     p!(
+        "diagnosis.isolation_settle_s",
+        "s",
+        1e-3,
+        1e3,
+        "the isolation window takes samples for this long after an excursion begins, then its verdict holds until the excursion ends; ≥ isolation_window_s"
+    ),
+    p!(
         "diagnosis.isolation_fit",
         "-",
         0.0,
@@ -474,7 +489,7 @@ pub const DIAG_PARAMS: &[crate::config::ParamSpec] = &[
 impl DiagnosisParams {
     /// Check every value against [`DIAG_PARAMS`] and the cross-field rules.
     pub fn validate(&self) -> Result<(), DiagnosisParamsError> {
-        let vals: [(&'static str, f64); 35] = [
+        let vals: [(&'static str, f64); 36] = [
             ("sigma_rad_s2", self.sigma_rad_s2),
             ("margin_rad_s2", self.margin_rad_s2),
             ("rel_error_a", self.rel_error_a),
@@ -490,6 +505,7 @@ impl DiagnosisParams {
             ("ball_factor", self.ball_factor),
             ("ball_noise_rad_s", self.ball_noise_rad_s),
             ("isolation_window_s", self.isolation_window_s),
+            ("isolation_settle_s", self.isolation_settle_s),
             ("isolation_fit", self.isolation_fit),
             ("float_tol_rad", self.float_tol_rad),
             ("hardover_frac", self.hardover_frac),
@@ -529,6 +545,15 @@ impl DiagnosisParams {
                     });
                 }
             }
+        }
+        if self.isolation_settle_s < self.isolation_window_s {
+            return Err(DiagnosisParamsError {
+                key: "isolation_settle_s",
+                reason: format!(
+                    "must be at least isolation_window_s ({} s), got {} s",
+                    self.isolation_window_s, self.isolation_settle_s
+                ),
+            });
         }
         if self.degraded_exit >= self.degraded_enter {
             return Err(DiagnosisParamsError {

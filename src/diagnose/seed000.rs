@@ -15,8 +15,10 @@
 //!    `detector = indicator`, seed 003's d(k) on f̂ against β ([`FaultIndicator`]); both
 //!    debounced by `hold_s` with release after `clear_s` below `exit_ratio` × threshold.
 //! 3. Isolation/classification: when an excursion starts, f̂_lp is frozen as the baseline and
-//!    the [`Isolator`] window restarts; it is fed `f̂_lp − baseline` and δ_cmd while the
-//!    excursion or the detection lasts.
+//!    the [`Isolator`] window restarts; it is fed `f̂_lp − baseline` and δ_cmd for the first
+//!    `isolation_settle_s` of the excursion, after which its verdict holds until the excursion
+//!    (or the detection) ends: later samples carry the model error's drift since the baseline
+//!    more than they carry new evidence.
 //! 4. Gyro: with attitude, the [`GyroMonitor`] compares the gyro with the attitude's rates; a
 //!    gyro detection takes precedence (a gyro bias b also shows in f̂ as ≈ −A(y) b). Without
 //!    attitude gyro faults are not isolable by this detector (see [`super::gyro`]).
@@ -54,6 +56,8 @@ pub struct Seed000Diagnoser {
     terms_lp: ModelTerms,
     baseline: Vec3,
     in_excursion: bool,
+    /// Time since the current excursion began (s).
+    excursion_s: f64,
     // Indicator-mode debounce.
     ind_above_s: f64,
     ind_below_s: f64,
@@ -91,6 +95,7 @@ impl Seed000Diagnoser {
             terms_lp: ModelTerms::default(),
             baseline: Vec3::zeros(),
             in_excursion: false,
+            excursion_s: 0.0,
             ind_above_s: 0.0,
             ind_below_s: 0.0,
             ind_detected: false,
@@ -187,12 +192,17 @@ impl Diagnoser for Seed000Diagnoser {
         // Isolation window follows the excursion.
         if (above || detected) && !self.in_excursion {
             self.in_excursion = true;
+            self.excursion_s = 0.0;
             self.isolator.reset();
         } else if !(above || detected) && self.in_excursion {
             self.in_excursion = false;
         }
         if self.in_excursion {
-            self.isolator.push(&(self.f_lp - self.baseline), &u, dt_s);
+            // Samples until the excursion has lasted `isolation_settle_s`; then the verdict holds.
+            if self.excursion_s < self.params.isolation_settle_s - TIME_EPS_S {
+                self.isolator.push(&(self.f_lp - self.baseline), &u, dt_s);
+            }
+            self.excursion_s += dt_s;
         } else {
             // Baseline: what f̂ was before the excursion. A slow follower of f̂_lp, so that the
             // rise of the fault just before the threshold crossing is not in it.
@@ -320,6 +330,81 @@ mod tests {
         assert_eq!(last.effectiveness[4], 0.0);
     }
 
+    /// After `isolation_settle_s` the verdict holds: a signature that later turns towards
+    /// another surface's column (as the model error drifts) does not move the blame.
+    #[test]
+    fn the_isolation_verdict_settles() {
+        let (m, mut d) = diag();
+        let dt = 1e-3;
+        let mut at_settle = None;
+        let mut last = Diagnosis::default();
+        for k in 0..5000 {
+            let t = k as f64 * dt;
+            let mut u = SurfaceVec::zeros();
+            u[4] = 0.05 * (2.0 * t).sin();
+            u[0] = -0.05 * (3.0 * t).sin();
+            u[1] = -u[0];
+            let mut f = Vec3::zeros();
+            if t >= 2.5 {
+                f += m.b().column(4) * (0.3 - u[4]);
+            }
+            if t >= 3.8 {
+                // A growing roll error, larger than the rudder's signature by the end.
+                f += m.b().column(0) * (2.0 * (t - 3.8));
+            }
+            let est = Estimate {
+                fault_rad_s2: f,
+                ..Default::default()
+            };
+            let inp = DiagnosisInput {
+                t_s: t,
+                estimate: &est,
+                gyro_rad_s: Vec3::zeros(),
+                surfaces_rad: u,
+                attitude_rad: None,
+            };
+            last = d.step(&inp, dt);
+            if (t - 3.7).abs() < 0.5 * dt {
+                at_settle = Some(last);
+            }
+        }
+        let at_settle = at_settle.unwrap();
+        assert_eq!(at_settle.element, Some(Element::Surface(4)), "{at_settle:?}");
+        assert!(last.detected);
+        assert_eq!(last.element, Some(Element::Surface(4)), "held: {last:?}");
+        assert_eq!(last.class, at_settle.class);
+        // Without the settling the late samples move the blame.
+        let (m, mut d) = diag();
+        d.params.isolation_settle_s = 1e3;
+        for k in 0..5000 {
+            let t = k as f64 * dt;
+            let mut u = SurfaceVec::zeros();
+            u[4] = 0.05 * (2.0 * t).sin();
+            u[0] = -0.05 * (3.0 * t).sin();
+            u[1] = -u[0];
+            let mut f = Vec3::zeros();
+            if t >= 2.5 {
+                f += m.b().column(4) * (0.3 - u[4]);
+            }
+            if t >= 3.8 {
+                f += m.b().column(0) * (2.0 * (t - 3.8));
+            }
+            let est = Estimate {
+                fault_rad_s2: f,
+                ..Default::default()
+            };
+            let inp = DiagnosisInput {
+                t_s: t,
+                estimate: &est,
+                gyro_rad_s: Vec3::zeros(),
+                surfaces_rad: u,
+                attitude_rad: None,
+            };
+            last = d.step(&inp, dt);
+        }
+        assert_ne!(last.element, Some(Element::Surface(4)), "{last:?}");
+    }
+
     #[test]
     fn bad_params_are_refused() {
         let m = ControlModel::from_airframe(&Airframe::cao2019());
@@ -328,5 +413,11 @@ mod tests {
             ..Default::default()
         };
         assert!(Seed000Diagnoser::new(m, &[0.4; 5], &p, &RbfParams::default()).is_err());
+        let p = DiagnosisParams {
+            isolation_settle_s: 0.1,
+            isolation_window_s: 0.15,
+            ..Default::default()
+        };
+        assert!(p.validate().is_err(), "settle shorter than the window");
     }
 }
