@@ -286,45 +286,39 @@ fn companion_with_poll_window_answers_every_sample_and_stops_promptly() {
     let (mut setpoints, mut statuses) = (0u64, 0u64);
     let mut parser = FrameParser::new();
     let mut buf = [0u8; 4096];
+    // Count what comes back (setpoints, FTC_STATUS) until `until`.
+    let mut read_until = |until: Instant, setpoints: &mut u64, statuses: &mut u64| loop {
+        if let Ok(len) = sock.recv(&mut buf) {
+            parser.push(&buf[..len]);
+            while let Some((_, m, _)) = parser.next_frame() {
+                match m {
+                    MavMessage::SET_ATTITUDE_TARGET(_) => *setpoints += 1,
+                    MavMessage::FTC_STATUS(_) => *statuses += 1,
+                    _ => {}
+                }
+            }
+        }
+        if Instant::now() >= until {
+            break;
+        }
+    };
     let n = 1000u64;
     let start = Instant::now();
     for k in 0..n {
         let due = start + Duration::from_micros(k * 1000);
         // Read what came back while waiting for the next sample's time.
-        loop {
-            if let Ok(len) = sock.recv(&mut buf) {
-                parser.push(&buf[..len]);
-                while let Some((_, m, _)) = parser.next_frame() {
-                    match m {
-                        MavMessage::SET_ATTITUDE_TARGET(_) => setpoints += 1,
-                        MavMessage::FTC_STATUS(_) => statuses += 1,
-                        _ => {}
-                    }
-                }
-            }
-            if Instant::now() >= due {
-                break;
-            }
-        }
+        read_until(due, &mut setpoints, &mut statuses);
         let g = frame(&mapping::highres_imu(
             10_000 + k * 1000,
             &Vec3::new(0.01, 0.0, 0.0),
         ));
         sock.send_to(&g, &peer).unwrap();
     }
-    let drain_end = Instant::now() + Duration::from_millis(300);
-    while Instant::now() < drain_end {
-        if let Ok(len) = sock.recv(&mut buf) {
-            parser.push(&buf[..len]);
-            while let Some((_, m, _)) = parser.next_frame() {
-                match m {
-                    MavMessage::SET_ATTITUDE_TARGET(_) => setpoints += 1,
-                    MavMessage::FTC_STATUS(_) => statuses += 1,
-                    _ => {}
-                }
-            }
-        }
-    }
+    read_until(
+        Instant::now() + Duration::from_millis(300),
+        &mut setpoints,
+        &mut statuses,
+    );
     let asked = Instant::now();
     stop.send(()).unwrap();
     let summary = companion.join().unwrap();

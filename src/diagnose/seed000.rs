@@ -292,36 +292,20 @@ mod tests {
     #[test]
     fn perfect_estimate_of_a_stuck_rudder() {
         let (m, mut d) = diag();
-        let dt = 1e-3;
         let mut first = None;
         let mut last = Diagnosis::default();
-        for k in 0..3500 {
-            let t = k as f64 * dt;
-            let mut u = SurfaceVec::zeros();
-            u[4] = 0.05 * (2.0 * t).sin();
-            u[0] = -0.05 * (3.0 * t).sin();
-            u[1] = -u[0];
-            let f = if t >= 2.5 {
-                m.b().column(4) * (0.3 - u[4])
-            } else {
-                Vec3::zeros()
-            };
-            let est = Estimate {
-                fault_rad_s2: f,
-                ..Default::default()
-            };
-            let inp = DiagnosisInput {
-                t_s: t,
-                estimate: &est,
-                gyro_rad_s: Vec3::zeros(),
-                surfaces_rad: u,
-                attitude_rad: None,
-            };
-            last = d.step(&inp, dt);
-            if last.detected && first.is_none() {
-                first = Some(t - 2.5);
-            }
-        }
+        fly_stuck_rudder(
+            &m,
+            &mut d,
+            3500,
+            |_| Vec3::zeros(),
+            |t, dg| {
+                last = *dg;
+                if dg.detected && first.is_none() {
+                    first = Some(t - 2.5);
+                }
+            },
+        );
         assert!(first.unwrap() < 0.1, "{first:?}");
         assert_eq!(last.element, Some(Element::Surface(4)));
         assert_eq!(last.class, Some(FaultClass::Stuck));
@@ -330,78 +314,76 @@ mod tests {
         assert_eq!(last.effectiveness[4], 0.0);
     }
 
+    /// Step `d` for `steps` ms on a manoeuvre with the rudder stuck at 0.3 rad from 2.5 s, plus
+    /// `extra(t)` in the fault estimate; `each(t, diagnosis)` sees every step.
+    fn fly_stuck_rudder(
+        m: &ControlModel,
+        d: &mut Seed000Diagnoser,
+        steps: usize,
+        extra: impl Fn(f64) -> Vec3,
+        mut each: impl FnMut(f64, &Diagnosis),
+    ) {
+        let dt = 1e-3;
+        for k in 0..steps {
+            let t = k as f64 * dt;
+            let mut u = SurfaceVec::zeros();
+            u[4] = 0.05 * (2.0 * t).sin();
+            u[0] = -0.05 * (3.0 * t).sin();
+            u[1] = -u[0];
+            let mut f = extra(t);
+            if t >= 2.5 {
+                f += m.b().column(4) * (0.3 - u[4]);
+            }
+            let est = Estimate {
+                fault_rad_s2: f,
+                ..Default::default()
+            };
+            let inp = DiagnosisInput {
+                t_s: t,
+                estimate: &est,
+                gyro_rad_s: Vec3::zeros(),
+                surfaces_rad: u,
+                attitude_rad: None,
+            };
+            each(t, &d.step(&inp, dt));
+        }
+    }
+
+    /// The stuck rudder of [`fly_stuck_rudder`]; from 3.8 s a growing roll error, larger than
+    /// the rudder's signature by the end (a drifting model error). Returns the diagnosis at
+    /// 3.7 s and at the end.
+    fn rudder_then_drift(settle_s: f64) -> (Diagnosis, Diagnosis) {
+        let (m, mut d) = diag();
+        d.params.isolation_settle_s = settle_s;
+        let col0 = m.b().column(0).into_owned();
+        let drift = |t: f64| {
+            if t >= 3.8 {
+                col0 * (2.0 * (t - 3.8))
+            } else {
+                Vec3::zeros()
+            }
+        };
+        let (mut at, mut last) = (Diagnosis::default(), Diagnosis::default());
+        fly_stuck_rudder(&m, &mut d, 5000, drift, |t, dg| {
+            last = *dg;
+            if (t - 3.7).abs() < 0.5e-3 {
+                at = *dg;
+            }
+        });
+        (at, last)
+    }
+
     /// After `isolation_settle_s` the verdict holds: a signature that later turns towards
     /// another surface's column (as the model error drifts) does not move the blame.
     #[test]
     fn the_isolation_verdict_settles() {
-        let (m, mut d) = diag();
-        let dt = 1e-3;
-        let mut at_settle = None;
-        let mut last = Diagnosis::default();
-        for k in 0..5000 {
-            let t = k as f64 * dt;
-            let mut u = SurfaceVec::zeros();
-            u[4] = 0.05 * (2.0 * t).sin();
-            u[0] = -0.05 * (3.0 * t).sin();
-            u[1] = -u[0];
-            let mut f = Vec3::zeros();
-            if t >= 2.5 {
-                f += m.b().column(4) * (0.3 - u[4]);
-            }
-            if t >= 3.8 {
-                // A growing roll error, larger than the rudder's signature by the end.
-                f += m.b().column(0) * (2.0 * (t - 3.8));
-            }
-            let est = Estimate {
-                fault_rad_s2: f,
-                ..Default::default()
-            };
-            let inp = DiagnosisInput {
-                t_s: t,
-                estimate: &est,
-                gyro_rad_s: Vec3::zeros(),
-                surfaces_rad: u,
-                attitude_rad: None,
-            };
-            last = d.step(&inp, dt);
-            if (t - 3.7).abs() < 0.5 * dt {
-                at_settle = Some(last);
-            }
-        }
-        let at_settle = at_settle.unwrap();
-        assert_eq!(at_settle.element, Some(Element::Surface(4)), "{at_settle:?}");
+        let (at, last) = rudder_then_drift(DiagnosisParams::default().isolation_settle_s);
+        assert_eq!(at.element, Some(Element::Surface(4)), "{at:?}");
         assert!(last.detected);
         assert_eq!(last.element, Some(Element::Surface(4)), "held: {last:?}");
-        assert_eq!(last.class, at_settle.class);
+        assert_eq!(last.class, at.class);
         // Without the settling the late samples move the blame.
-        let (m, mut d) = diag();
-        d.params.isolation_settle_s = 1e3;
-        for k in 0..5000 {
-            let t = k as f64 * dt;
-            let mut u = SurfaceVec::zeros();
-            u[4] = 0.05 * (2.0 * t).sin();
-            u[0] = -0.05 * (3.0 * t).sin();
-            u[1] = -u[0];
-            let mut f = Vec3::zeros();
-            if t >= 2.5 {
-                f += m.b().column(4) * (0.3 - u[4]);
-            }
-            if t >= 3.8 {
-                f += m.b().column(0) * (2.0 * (t - 3.8));
-            }
-            let est = Estimate {
-                fault_rad_s2: f,
-                ..Default::default()
-            };
-            let inp = DiagnosisInput {
-                t_s: t,
-                estimate: &est,
-                gyro_rad_s: Vec3::zeros(),
-                surfaces_rad: u,
-                attitude_rad: None,
-            };
-            last = d.step(&inp, dt);
-        }
+        let (_, last) = rudder_then_drift(1e3);
         assert_ne!(last.element, Some(Element::Surface(4)), "{last:?}");
     }
 
