@@ -60,7 +60,7 @@ pub const PARAMS: &[ParamSpec] = &[
     p!("companion.stream_rate_hz", "Hz", 1, 1000, "rate asked of the autopilot for HIGHRES_IMU, ATTITUDE, SERVO_OUTPUT_RAW, ATTITUDE_TARGET"),
     p!("companion.status_rate_hz", "Hz", 0.1, 100, "rate of FTC_* and NAMED_VALUE_FLOAT reports"),
     p!("companion.stale_timeout_s", "s", 0.01, 10, "no fresh gyro for this long: stop sending setpoints, report TELEMETRY_LOSS"),
-    p!("companion.poll_window_us", "µs", 0, 1000, "UDP: poll the socket from this long before the next expected gyro datagram until this long after it, instead of sleeping in the kernel (0 = never poll); cuts the wake-up latency, costs about 2 × window × gyro rate of one core"),
+    p!("companion.poll_window_us", "µs", 0, 1000, "UDP, rates/attitude modes: poll the socket from this long before the next expected gyro datagram (rate learnt from the arrivals of those that produced a setpoint) until this long after it, instead of sleeping in the kernel (0 = never poll); cuts the wake-up latency, costs about 2 × window × gyro rate of one core"),
     p!("companion.gap_reset_s", "s", 0.001, 10, "a gap between gyro samples longer than this resets the observers' integrators"),
     p!("companion.loop_gamma", "-", 1e-6, 1e3, "adaptation gain γ of the rate-loop observer (f̂_cl); small, because a fast f̂_cl closes an algebraic loop through the unmodelled inner-loop lag"),
     p!("companion.warmup_s", "s", 0, 60, "after start or an estimator reset, diagnosis waits this long for the observers to converge"),

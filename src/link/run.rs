@@ -6,7 +6,9 @@
 //! anything else, straight after that datagram is processed; every other output (reports, STATUSTEXT, commands) waits in a bounded queue and goes out one
 //! message per loop turn when no input is pending (`biased` select: input first). The time
 //! from a datagram's `recv` returning to its setpoint's `send` returning is recorded in a
-//! [`LatencyHistogram`] and reported in the [`RunSummary`].
+//! [`LatencyHistogram`] and reported in the [`RunSummary`]. With `companion.poll_window_us`
+//! set, the loop polls for the next expected gyro datagram instead of sleeping until it
+//! ([`ArrivalPredictor`], [`MAX_POLL_PERIOD`]).
 //!
 //! Input: an [`Address`]; output: a [`RunSummary`] (messages in/out, bad frames, counters,
 //! events). Clocks are read here (tokio's monotonic `Instant`) and passed in as `now_s`.
