@@ -286,8 +286,8 @@ pub fn fly(
             wrap_pi(euler[1] - er[1]),
             wrap_pi(euler[2] - er[2]),
         );
-        // The lumped fault the observer should see: true plant minus model (no disturbance).
-        // True plant minus model (no disturbance); computed only when something uses it.
+        // True plant minus model (no disturbance): the lumped term a perfect observer would
+        // give; computed only when the fault RMSE or a trace uses it.
         let lumped_true = if actuator_fault || trace.is_some() {
             sim.plant().rates_dot(
                 &st.rates_rad_s,

@@ -85,8 +85,10 @@ pub struct DiagnosisParams {
     /// verdict then holds until the excursion ends. The signature is f̂ minus its value before
     /// the excursion, so the model error's drift with the manoeuvre (and with the FTC's
     /// reaction) grows in it with time; long enough for the command to move (classification),
-    /// short of that drift. Set against the full suite's fault runs (isolation 97.5 → 98.3 %,
-    /// classification 87.3 → 88.5 %; 0.7 s: 98.6 % but 80.7 %, 2 s: 97.6 %).
+    /// short of that drift. Set against the full suite's fault flights (`mavftc bench --suite
+    /// arena/suites/full_faults.toml --methods rbf --set diagnosis.isolation_settle_s=S`):
+    /// isolation / classification 97.5 / 87.3 % without settling, 98.4 / 88.5 % at 1 s;
+    /// 0.7 s: 98.6 / 80.9 %, 2 s: 97.6 / 87.4 %.
     pub isolation_settle_s: f64,
     /// Least fraction of the fault signature's energy that one surface hypothesis must explain
     /// (a lower bar applies to a signature of fixed direction: see `diagnose::isolate`).
