@@ -154,13 +154,7 @@ impl Disturbance {
     }
 }
 
-/// One standard normal sample (Box–Muller, one of the pair).
-#[inline]
-pub fn gauss<R: Rng>(rng: &mut R) -> f64 {
-    let u1: f64 = rng.gen_range(f64::MIN_POSITIVE..1.0);
-    let u2: f64 = rng.gen();
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-}
+pub use mavftc_core::noise::gauss;
 
 #[cfg(test)]
 mod tests {

@@ -4,7 +4,8 @@
 //! (rad), an additive angular acceleration (rad/s², e.g. the paper's `E f + r`).
 //! Output: `ẋ` (rad/s²). `Ω̇ = I⁻¹ (M − Ω × (I Ω)) + extra`, with the aerodynamic moment
 //! `M = q̄ S [b C_l, c C_m, b C_n]` of eqs. 4-5. The control-oriented factorisation
-//! `A(x) x + B u + Q` lives in the main crate (`mavftc::model`) and is tested against this.
+//! `A(x) x + B u + Q` lives in the core (`mavftc_core::model`) and is tested against this
+//! (`factorisation_equals_eq3` below).
 
 use crate::{Airframe, Mat3, SurfaceVec, Vec3, MAX_SURFACES};
 
@@ -127,6 +128,37 @@ impl Plant {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use mavftc_core::model::ControlModel;
+    use proptest::prelude::*;
+
+    fn airframe_with_flow(alpha: f64, beta: f64) -> Airframe {
+        let mut af = Airframe::cao2019();
+        af.flight.alpha_rad = alpha;
+        af.flight.beta_rad = beta;
+        af.aero.cm_0 = 0.01;
+        af
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 512, ..ProptestConfig::default() })]
+        #[test]
+        fn factorisation_equals_eq3(
+            p in -5.0f64..5.0, q in -5.0f64..5.0, r in -5.0f64..5.0,
+            u in proptest::array::uniform5(-0.6f64..0.6),
+            alpha in -0.2f64..0.2, beta in -0.2f64..0.2,
+        ) {
+            let af = airframe_with_flow(alpha, beta);
+            let model = ControlModel::from_airframe(&af);
+            let plant = Plant::new(&af);
+            let x = Vec3::new(p, q, r);
+            let mut uu = SurfaceVec::zeros();
+            for j in 0..5 { uu[j] = u[j]; }
+            let lhs = model.rhs(&x, &uu);
+            let rhs = plant.rates_dot(&x, &uu, &Vec3::zeros());
+            let scale = 1.0 + rhs.norm();
+            prop_assert!((lhs - rhs).norm() <= 1e-12 * scale, "{} vs {}", lhs, rhs);
+        }
+    }
 
     #[test]
     fn free_rotation_about_principal_axis_has_no_gyroscopic_term() {

@@ -1,0 +1,402 @@
+//! Airframe description, loaded from a TOML file and validated once at start-up.
+//!
+//! Units are in the key names (`_kg`, `_kg_m2`, `_m`, `_m2`, `_kg_m3`, `_m_s`, `_rad`,
+//! `_rad_s`, `_s`, `_us`). Aerodynamic derivatives are dimensionless, per rad (control and
+//! flow angles) or per unit of the normalised rate `p̃ = b p / (2 V)` etc., as in seed 000
+//! eq. 5. Axes are body FRD; a positive surface deflection is whatever sign the airframe's
+//! coefficients assume (seed 000: δa1 left aileron, δa2 right aileron, δe1/δe2 elevators,
+//! δr rudder).
+//!
+//! Every value is checked (finite, positive where physical, inertia positive definite and
+//! invertible, limits ordered) and an error names the key and the file.
+
+use crate::{Mat3, MAX_SURFACES};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// The seed-000 airframe (Table 1 of Cao, Tang & Zhang 2019), shipped in `sitl/airframes/`.
+pub const CAO2019_TOML: &str = include_str!("../../../sitl/airframes/cao2019.toml");
+
+/// Why an airframe was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum AirframeError {
+    #[error("cannot read airframe file {path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("airframe file {path}: {message}")]
+    Parse { path: PathBuf, message: String },
+    #[error("airframe file {path}: key `{key}`: {reason}")]
+    Invalid {
+        path: PathBuf,
+        key: String,
+        reason: String,
+    },
+}
+
+/// Mass properties. Inertia about body FRD axes; the product `ixz` enters as printed in
+/// seed 000 eq. 4 (`I = [[Ixx, 0, Ixz], [0, Iyy, 0], [Ixz, 0, Izz]]`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Mass {
+    /// Vehicle mass (kg); not used by the attitude model, kept for completeness.
+    pub mass_kg: f64,
+    pub ixx_kg_m2: f64,
+    pub iyy_kg_m2: f64,
+    pub izz_kg_m2: f64,
+    pub ixz_kg_m2: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Geometry {
+    /// Wing span b (m).
+    pub wing_span_m: f64,
+    /// Mean aerodynamic chord c (m).
+    pub mean_chord_m: f64,
+    /// Wing reference area S (m²).
+    pub wing_area_m2: f64,
+}
+
+/// Flight condition: the attitude-only model holds these constant (seed 000: α, β exogenous).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Flight {
+    /// Air density ρ (kg/m³).
+    pub air_density_kg_m3: f64,
+    /// True airspeed V_T (m/s).
+    pub airspeed_m_s: f64,
+    /// Angle of attack α (rad), trim value.
+    pub alpha_rad: f64,
+    /// Sideslip β (rad), trim value.
+    pub beta_rad: f64,
+}
+
+/// Stability derivatives (dimensionless) of seed 000 eq. 5.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Aero {
+    pub cl_beta: f64,
+    pub cl_p: f64,
+    pub cl_r: f64,
+    /// C_M1 of eq. 5 (not given in Table 1; 0 by default).
+    pub cm_0: f64,
+    pub cm_alpha: f64,
+    pub cm_q: f64,
+    pub cn_beta: f64,
+    pub cn_r: f64,
+}
+
+/// Mapping of a surface to an autopilot output channel (SERVO_OUTPUT_RAW), used by the
+/// companion to turn PWM (µs) into a deflection (rad) and by the SITL to report its outputs.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ServoCalibration {
+    /// Output channel, 1-based as in SERVO_OUTPUT_RAW (servo1_raw = 1).
+    pub channel: u8,
+    pub min_us: f64,
+    pub trim_us: f64,
+    pub max_us: f64,
+    /// Deflection (rad) reached at `max_us` (and its negative at `min_us`).
+    pub max_deflection_rad: f64,
+    /// True when a larger pulse means a negative deflection.
+    pub reversed: bool,
+}
+
+impl ServoCalibration {
+    /// Deflection (rad) for a pulse width (µs), piecewise linear about trim, clamped to
+    /// `[min_us, max_us]`. Returns `None` for a non-finite pulse or a pulse outside
+    /// `[min_us − 100, max_us + 100]` (absurd, treated as bad data by the caller).
+    pub fn us_to_rad(&self, us: f64) -> Option<f64> {
+        if !us.is_finite() || us < self.min_us - 100.0 || us > self.max_us + 100.0 {
+            return None;
+        }
+        let us = us.clamp(self.min_us, self.max_us);
+        let frac = if us >= self.trim_us {
+            (us - self.trim_us) / (self.max_us - self.trim_us)
+        } else {
+            (us - self.trim_us) / (self.trim_us - self.min_us)
+        };
+        let rad = frac * self.max_deflection_rad;
+        Some(if self.reversed { -rad } else { rad })
+    }
+
+    /// Pulse width (µs) for a deflection (rad); inverse of [`Self::us_to_rad`], clamped.
+    pub fn rad_to_us(&self, rad: f64) -> f64 {
+        let rad = if self.reversed { -rad } else { rad };
+        let frac = (rad / self.max_deflection_rad).clamp(-1.0, 1.0);
+        if frac >= 0.0 {
+            self.trim_us + frac * (self.max_us - self.trim_us)
+        } else {
+            self.trim_us + frac * (self.trim_us - self.min_us)
+        }
+    }
+}
+
+/// One control surface: its moment coefficients per rad and its actuator.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Surface {
+    pub name: String,
+    /// Rolling-moment coefficient per rad (C_l contribution).
+    pub cl_per_rad: f64,
+    /// Pitching-moment coefficient per rad (C_m contribution).
+    pub cm_per_rad: f64,
+    /// Yawing-moment coefficient per rad (C_n contribution).
+    pub cn_per_rad: f64,
+    /// Position limit ± (rad) of the real actuator.
+    pub limit_rad: f64,
+    /// Rate limit (rad/s) of the real actuator.
+    pub rate_limit_rad_s: f64,
+    /// First-order lag time constant (s) of the real actuator; 0 = none.
+    pub lag_s: f64,
+    pub servo: ServoCalibration,
+}
+
+/// A whole airframe file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Airframe {
+    pub name: String,
+    pub mass: Mass,
+    pub geometry: Geometry,
+    pub flight: Flight,
+    pub aero: Aero,
+    #[serde(rename = "surface")]
+    pub surfaces: Vec<Surface>,
+}
+
+impl Airframe {
+    /// The shipped seed-000 airframe.
+    pub fn cao2019() -> Self {
+        // The shipped file is validated by a unit test; failing here is a build defect.
+        Self::from_toml_str(CAO2019_TOML, Path::new("sitl/airframes/cao2019.toml"))
+            .expect("shipped airframe cao2019.toml is valid")
+    }
+
+    /// Read and validate an airframe file.
+    pub fn load(path: &Path) -> Result<Self, AirframeError> {
+        let text = std::fs::read_to_string(path).map_err(|source| AirframeError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_toml_str(&text, path)
+    }
+
+    /// Parse and validate TOML text; `path` is only used in error messages.
+    pub fn from_toml_str(text: &str, path: &Path) -> Result<Self, AirframeError> {
+        let af: Airframe = toml::from_str(text).map_err(|e| AirframeError::Parse {
+            path: path.to_path_buf(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        af.validate(path)?;
+        Ok(af)
+    }
+
+    /// Number of surfaces.
+    pub fn n_surfaces(&self) -> usize {
+        self.surfaces.len()
+    }
+
+    /// Inertia matrix (kg·m², body FRD).
+    pub fn inertia(&self) -> Mat3 {
+        let m = &self.mass;
+        Mat3::new(
+            m.ixx_kg_m2,
+            0.0,
+            m.ixz_kg_m2, //
+            0.0,
+            m.iyy_kg_m2,
+            0.0, //
+            m.ixz_kg_m2,
+            0.0,
+            m.izz_kg_m2,
+        )
+    }
+
+    /// Dynamic pressure q̄ = ½ ρ V² (Pa).
+    pub fn dynamic_pressure_pa(&self) -> f64 {
+        0.5 * self.flight.air_density_kg_m3 * self.flight.airspeed_m_s.powi(2)
+    }
+
+    /// Index of a surface by name.
+    pub fn surface_index(&self, name: &str) -> Option<usize> {
+        self.surfaces.iter().position(|s| s.name == name)
+    }
+
+    fn validate(&self, path: &Path) -> Result<(), AirframeError> {
+        let bad = |key: &str, reason: &str| AirframeError::Invalid {
+            path: path.to_path_buf(),
+            key: key.to_string(),
+            reason: reason.to_string(),
+        };
+        let finite = |key: &str, v: f64| {
+            if v.is_finite() {
+                Ok(())
+            } else {
+                Err(bad(key, &format!("must be finite, got {v}")))
+            }
+        };
+        let positive = |key: &str, v: f64| {
+            finite(key, v)?;
+            if v > 0.0 {
+                Ok(())
+            } else {
+                Err(bad(key, &format!("must be > 0, got {v}")))
+            }
+        };
+        let m = &self.mass;
+        positive("mass.mass_kg", m.mass_kg)?;
+        positive("mass.ixx_kg_m2", m.ixx_kg_m2)?;
+        positive("mass.iyy_kg_m2", m.iyy_kg_m2)?;
+        positive("mass.izz_kg_m2", m.izz_kg_m2)?;
+        finite("mass.ixz_kg_m2", m.ixz_kg_m2)?;
+        let det_xz = m.ixx_kg_m2 * m.izz_kg_m2 - m.ixz_kg_m2 * m.ixz_kg_m2;
+        if det_xz <= 1e-9 * m.ixx_kg_m2 * m.izz_kg_m2 {
+            return Err(bad(
+                "mass.ixz_kg_m2",
+                &format!(
+                    "inertia matrix is not positive definite / invertible: ixx*izz - ixz^2 = {det_xz}"
+                ),
+            ));
+        }
+        positive("geometry.wing_span_m", self.geometry.wing_span_m)?;
+        positive("geometry.mean_chord_m", self.geometry.mean_chord_m)?;
+        positive("geometry.wing_area_m2", self.geometry.wing_area_m2)?;
+        positive("flight.air_density_kg_m3", self.flight.air_density_kg_m3)?;
+        positive("flight.airspeed_m_s", self.flight.airspeed_m_s)?;
+        finite("flight.alpha_rad", self.flight.alpha_rad)?;
+        finite("flight.beta_rad", self.flight.beta_rad)?;
+        let a = &self.aero;
+        for (k, v) in [
+            ("aero.cl_beta", a.cl_beta),
+            ("aero.cl_p", a.cl_p),
+            ("aero.cl_r", a.cl_r),
+            ("aero.cm_0", a.cm_0),
+            ("aero.cm_alpha", a.cm_alpha),
+            ("aero.cm_q", a.cm_q),
+            ("aero.cn_beta", a.cn_beta),
+            ("aero.cn_r", a.cn_r),
+        ] {
+            finite(k, v)?;
+        }
+        if self.surfaces.is_empty() || self.surfaces.len() > MAX_SURFACES {
+            return Err(bad(
+                "surface",
+                &format!(
+                    "between 1 and {MAX_SURFACES} surfaces required, got {}",
+                    self.surfaces.len()
+                ),
+            ));
+        }
+        let mut channels = [false; 256];
+        for (i, s) in self.surfaces.iter().enumerate() {
+            let k = |f: &str| format!("surface[{i}] ({}).{f}", s.name);
+            if s.name.is_empty() {
+                return Err(bad(&k("name"), "must not be empty"));
+            }
+            if self.surfaces[..i].iter().any(|o| o.name == s.name) {
+                return Err(bad(&k("name"), "duplicate surface name"));
+            }
+            finite(&k("cl_per_rad"), s.cl_per_rad)?;
+            finite(&k("cm_per_rad"), s.cm_per_rad)?;
+            finite(&k("cn_per_rad"), s.cn_per_rad)?;
+            positive(&k("limit_rad"), s.limit_rad)?;
+            positive(&k("rate_limit_rad_s"), s.rate_limit_rad_s)?;
+            finite(&k("lag_s"), s.lag_s)?;
+            if s.lag_s < 0.0 {
+                return Err(bad(&k("lag_s"), "must be >= 0"));
+            }
+            let c = &s.servo;
+            if c.channel == 0 || c.channel > 32 {
+                return Err(bad(&k("servo.channel"), "must be 1..=32"));
+            }
+            if channels[c.channel as usize] {
+                return Err(bad(&k("servo.channel"), "channel used by another surface"));
+            }
+            channels[c.channel as usize] = true;
+            for (f, v) in [
+                ("servo.min_us", c.min_us),
+                ("servo.trim_us", c.trim_us),
+                ("servo.max_us", c.max_us),
+            ] {
+                finite(&k(f), v)?;
+            }
+            if !(c.min_us < c.trim_us && c.trim_us < c.max_us) {
+                return Err(bad(&k("servo"), "need min_us < trim_us < max_us"));
+            }
+            positive(&k("servo.max_deflection_rad"), c.max_deflection_rad)?;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn p() -> &'static Path {
+        Path::new("test.toml")
+    }
+
+    #[test]
+    fn shipped_airframe_is_valid_and_matches_table_1() {
+        let af = Airframe::cao2019();
+        assert_eq!(af.n_surfaces(), 5);
+        assert_eq!(af.mass.ixx_kg_m2, 2.56);
+        assert_eq!(af.aero.cm_q, -9.83);
+        assert_eq!(af.surfaces[4].cn_per_rad, 0.053);
+        assert!((af.dynamic_pressure_pa() - 64.5).abs() < 1e-12);
+    }
+
+    fn err_of(text: &str) -> String {
+        Airframe::from_toml_str(text, p()).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn missing_key_is_named() {
+        let text = CAO2019_TOML.replace("iyy_kg_m2 = 10.9", "");
+        let e = err_of(&text);
+        assert!(e.contains("iyy_kg_m2") && e.contains("test.toml"), "{e}");
+    }
+
+    #[test]
+    fn negative_inertia_is_refused() {
+        let e = err_of(&CAO2019_TOML.replace("ixx_kg_m2 = 2.56", "ixx_kg_m2 = -2.56"));
+        assert!(e.contains("mass.ixx_kg_m2") && e.contains("> 0"), "{e}");
+    }
+
+    #[test]
+    fn singular_inertia_is_refused() {
+        let e = err_of(&CAO2019_TOML.replace("ixz_kg_m2 = 0.5", "ixz_kg_m2 = 5.3785"));
+        assert!(
+            e.contains("mass.ixz_kg_m2") && e.contains("invertible"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn nan_is_refused() {
+        let e = err_of(&CAO2019_TOML.replace("cm_q = -9.83", "cm_q = nan"));
+        assert!(e.contains("aero.cm_q") && e.contains("finite"), "{e}");
+    }
+
+    #[test]
+    fn unknown_key_is_refused() {
+        let e = err_of(&CAO2019_TOML.replace("cm_q = -9.83", "cm_q = -9.83\ncm_qq = 1.0"));
+        assert!(e.contains("cm_qq"), "{e}");
+    }
+
+    #[test]
+    fn servo_calibration_round_trips() {
+        let af = Airframe::cao2019();
+        let c = af.surfaces[0].servo;
+        for rad in [-0.4, -0.1, 0.0, 0.2, 0.43] {
+            let us = c.rad_to_us(rad);
+            assert!((c.us_to_rad(us).unwrap() - rad).abs() < 1e-12);
+        }
+        assert!(c.us_to_rad(f64::NAN).is_none());
+        assert!(c.us_to_rad(5000.0).is_none());
+    }
+}

@@ -1,0 +1,325 @@
+//! Isolation and classification of surface faults from the lumped fault estimate.
+//!
+//! Inputs per step: the fault signature `s = f̂ − f̂_before` (rad/s², body FRD; f̂ low-passed,
+//! minus its value frozen when the excursion began), the commanded deflections δ_cmd (rad),
+//! `dt_s`. Construction: the effectiveness B (rad/s² per rad) and the surface limits (rad).
+//! Output: [`Verdict`]: surface, class, magnitude and fit quality, or none.
+//!
+//! A fault of surface j makes the plant's moment differ from the model's by
+//! `B_j (δ_actual,j − δ_cmd,j)`, so `s(k) ≈ b_j Δ_j(k)`, with, per class,
+//!
+//! ```text
+//! stuck at c (and hard-over: c ≈ ±limit):  Δ_j = c − δ_cmd,j        (c fitted)
+//! loss of effectiveness η:                  Δ_j = (η − 1) δ_cmd,j    (η fitted, regression
+//!                                                                     through the origin)
+//! float (no moment, position 0):            Δ_j = −δ_cmd,j           (= stuck at 0 = η 0)
+//! ```
+//!
+//! Every hypothesis is fitted by least squares over an exponentially weighted window
+//! (time constant `isolation_window_s`) on the full 3-vector, from sufficient statistics
+//! (`Σ‖s‖², Σ b_jᵀs, Σ δ b_jᵀs, Σ δ, Σ δ²` per surface): no buffers, O(surfaces) per step.
+//! The fit quality is the fraction of the signature's energy explained, `1 − res/Σ‖s‖²`.
+//! The best surface must explain at least `isolation_fit`; otherwise the fault is not
+//! attributable to one surface (`Element::Unknown`, `FaultClass::Additive`). Left and right
+//! surfaces whose columns are mirror images (ailerons, elevators) are told apart by the
+//! pitch component of b_j and by the commanded trajectory (antisymmetric in roll, symmetric
+//! in pitch); under a pure roll command the two are indistinguishable (a physical limit).
+//!
+//! Model mismatch (the observer's airframe up to ±20 % off in inertia and coefficients) tilts
+//! a surface fault's signature away from its model column, so that the best column may
+//! explain less than `isolation_fit` of it (in the quick suite a rudder fault then went
+//! unisolated in 1 run in 20). A second, lower bar therefore applies to a signature of *fixed
+//! direction*, which is what one surface makes and what a moment rotating through the axes
+//! does not: the best surface is also accepted when it explains at least
+//! [`DIRECTIONAL_FIT_MIN`], the signature's scatter matrix Σ s sᵀ has at least
+//! [`RANK1_MIN`] of its trace on its principal axis, and that axis is within
+//! acos([`DIRECTION_COS_MIN`]) of the surface's column.
+//!
+//! Classification from the reconstructed position δ̂_j = δ_cmd,j + Δ̂_j: LOE is chosen when its
+//! residual is below `loe_ratio` × the stuck fit's (a near-constant command fits both; stuck is
+//! preferred); a stuck angle within `float_tol_rad` of 0, or η ≈ 0, is float; beyond
+//! `hardover_frac` × limit it is hard-over.
+
+use super::params::DiagnosisParams;
+use super::FaultClass;
+use crate::{Effectiveness, SurfaceVec, Vec3, MAX_SURFACES};
+use nalgebra::Matrix3;
+
+/// Fixed-direction bar: least fraction of the signature's energy the best surface explains.
+pub const DIRECTIONAL_FIT_MIN: f64 = 0.5;
+/// Fixed-direction bar: least share of the scatter matrix's trace on its principal axis
+/// (1 = all samples along one line; a moment turning evenly through 3 axes gives ≈ 1/3).
+pub const RANK1_MIN: f64 = 0.9;
+/// Fixed-direction bar: least |cos| between the principal axis and the surface's column
+/// (0.7 ≈ 45°). Set against the quick suite with ±20 % mismatch (isolation 94.8 % → 99.0 %);
+/// a fixed-direction fit below 0.8 means cos² < 0.8, i.e. an angle above 26°, so this bar is
+/// what admits the tilted signatures at all.
+pub const DIRECTION_COS_MIN: f64 = 0.7;
+
+/// An isolation result.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Verdict {
+    pub surface: usize,
+    pub class: FaultClass,
+    /// η for LOE (0 for float), stuck angle (rad) for stuck/hard-over.
+    pub magnitude: f64,
+    /// Fraction of the signature's energy explained by the chosen hypothesis.
+    pub fit: f64,
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct Sums {
+    fb: f64,
+    fbd: f64,
+    d: f64,
+    dd: f64,
+}
+
+/// Exponentially weighted least-squares isolator. No allocation.
+#[derive(Debug, Clone)]
+pub struct Isolator {
+    n_surf: usize,
+    b: Effectiveness,
+    bb: [f64; MAX_SURFACES],
+    limits_rad: [f64; MAX_SURFACES],
+    window_s: f64,
+    fit_min: f64,
+    loe_ratio: f64,
+    float_tol_rad: f64,
+    hardover_frac: f64,
+    n: f64,
+    ff: f64,
+    /// Exponentially weighted scatter matrix Σ s sᵀ.
+    ss: Matrix3<f64>,
+    sums: [Sums; MAX_SURFACES],
+}
+
+impl Isolator {
+    pub fn new(
+        b: &Effectiveness,
+        n_surfaces: usize,
+        limits_rad: &[f64],
+        p: &DiagnosisParams,
+    ) -> Self {
+        let mut bb = [0.0; MAX_SURFACES];
+        let mut lim = [f64::INFINITY; MAX_SURFACES];
+        for j in 0..n_surfaces.min(MAX_SURFACES) {
+            bb[j] = b.column(j).norm_squared();
+            if let Some(&l) = limits_rad.get(j) {
+                lim[j] = l;
+            }
+        }
+        Self {
+            n_surf: n_surfaces.min(MAX_SURFACES),
+            b: *b,
+            bb,
+            limits_rad: lim,
+            window_s: p.isolation_window_s,
+            fit_min: p.isolation_fit,
+            loe_ratio: p.loe_ratio,
+            float_tol_rad: p.float_tol_rad,
+            hardover_frac: p.hardover_frac,
+            n: 0.0,
+            ff: 0.0,
+            ss: Matrix3::zeros(),
+            sums: [Sums::default(); MAX_SURFACES],
+        }
+    }
+
+    /// Start a new window.
+    pub fn reset(&mut self) {
+        self.n = 0.0;
+        self.ff = 0.0;
+        self.ss = Matrix3::zeros();
+        self.sums = [Sums::default(); MAX_SURFACES];
+    }
+
+    /// Add one sample (`dt_s` > 0 weights it; the window forgets with `exp(−dt/T)`).
+    pub fn push(&mut self, s: &Vec3, delta_cmd_rad: &SurfaceVec, dt_s: f64) {
+        let w = (-dt_s / self.window_s).exp();
+        self.n = self.n * w + 1.0;
+        self.ff = self.ff * w + s.norm_squared();
+        self.ss = self.ss * w + s * s.transpose();
+        for j in 0..self.n_surf {
+            let bs = self.b.column(j).dot(s);
+            let d = delta_cmd_rad[j];
+            let q = &mut self.sums[j];
+            q.fb = q.fb * w + bs;
+            q.fbd = q.fbd * w + d * bs;
+            q.d = q.d * w + d;
+            q.dd = q.dd * w + d * d;
+        }
+    }
+
+    /// Fit residuals of surface j: (stuck residual, c), (LOE residual, η).
+    fn fits(&self, j: usize) -> ((f64, f64), (f64, f64)) {
+        let q = &self.sums[j];
+        let beta = self.bb[j];
+        let c = (q.fb / beta + q.d) / self.n;
+        let res_stuck =
+            self.ff - 2.0 * c * q.fb + 2.0 * q.fbd + beta * (c * c * self.n - 2.0 * c * q.d + q.dd);
+        let (res_loe, eta) = if q.dd > 1e-12 * self.n {
+            let kappa = q.fbd / (beta * q.dd);
+            (
+                self.ff - 2.0 * kappa * q.fbd + kappa * kappa * beta * q.dd,
+                1.0 + kappa,
+            )
+        } else {
+            (f64::INFINITY, f64::NAN)
+        };
+        ((res_stuck.max(0.0), c), (res_loe.max(0.0), eta))
+    }
+
+    /// The best single-surface explanation, if one explains at least `isolation_fit`.
+    /// `None` means "not attributable to one surface" (or no data yet).
+    pub fn verdict(&self) -> Option<Verdict> {
+        if self.n < 1.0 || self.ff <= 0.0 {
+            return None;
+        }
+        let mut best: Option<Verdict> = None;
+        for j in 0..self.n_surf {
+            if self.bb[j] <= 0.0 {
+                continue;
+            }
+            let ((rs, c), (rl, eta)) = self.fits(j);
+            let (res, class, mag) = if rl < self.loe_ratio * rs {
+                if eta.abs() < self.float_tol_rad.max(0.1) {
+                    (rl, FaultClass::Float, 0.0)
+                } else {
+                    (rl, FaultClass::LossOfEffectiveness, eta)
+                }
+            } else if c.abs() <= self.float_tol_rad {
+                (rs, FaultClass::Float, 0.0)
+            } else if c.abs() >= self.hardover_frac * self.limits_rad[j] {
+                (rs, FaultClass::HardOver, c)
+            } else {
+                (rs, FaultClass::Stuck, c)
+            };
+            let fit = 1.0 - res / self.ff;
+            if best.map_or(true, |b| fit > b.fit) {
+                best = Some(Verdict {
+                    surface: j,
+                    class,
+                    magnitude: mag,
+                    fit,
+                });
+            }
+        }
+        let best = best?;
+        if best.fit >= self.fit_min {
+            return Some(best);
+        }
+        if best.fit < DIRECTIONAL_FIT_MIN {
+            return None;
+        }
+        let (share, axis) = self.principal_axis()?;
+        let col = self.b.column(best.surface);
+        let cos = (col.dot(&axis) / col.norm()).abs();
+        (share >= RANK1_MIN && cos >= DIRECTION_COS_MIN).then_some(best)
+    }
+
+    /// Share of the scatter's trace on its principal axis, and that axis (unit).
+    fn principal_axis(&self) -> Option<(f64, Vec3)> {
+        let tr = self.ss.trace();
+        if !(tr > 0.0 && tr.is_finite()) {
+            return None;
+        }
+        let e = nalgebra::SymmetricEigen::new(self.ss);
+        let i = e.eigenvalues.imax();
+        Some((e.eigenvalues[i] / tr, e.eigenvectors.column(i).into_owned()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::ControlModel;
+    use crate::Airframe;
+
+    fn setup() -> (Effectiveness, Isolator) {
+        let m = ControlModel::from_airframe(&Airframe::cao2019());
+        let b = *m.b();
+        let iso = Isolator::new(&b, 5, &[0.4363; 5], &DiagnosisParams::default());
+        (b, iso)
+    }
+
+    /// A commanded trajectory with roll and pitch content.
+    fn cmd(t: f64) -> SurfaceVec {
+        let roll = 0.08 * (3.0 * t).sin();
+        let pitch = 0.05 * (2.1 * t).cos();
+        let mut u = SurfaceVec::zeros();
+        u[0] = -roll + 0.3 * pitch;
+        u[1] = roll + 0.3 * pitch;
+        u[2] = -0.5 * roll + pitch;
+        u[3] = 0.5 * roll + pitch;
+        u[4] = 0.04 * (1.3 * t).sin();
+        u
+    }
+
+    fn run(surface: usize, actual: impl Fn(f64, f64) -> f64) -> Option<Verdict> {
+        let (b, mut iso) = setup();
+        let dt = 1e-3;
+        for k in 0..300 {
+            let t = k as f64 * dt;
+            let u = cmd(t);
+            let s: Vec3 = b.column(surface) * (actual(t, u[surface]) - u[surface]);
+            iso.push(&s, &u, dt);
+        }
+        iso.verdict()
+    }
+
+    #[test]
+    fn every_class_on_every_surface() {
+        for j in 0..5 {
+            let v = run(j, |_, _| 0.2).unwrap();
+            assert_eq!((v.surface, v.class), (j, FaultClass::Stuck), "{v:?}");
+            assert!((v.magnitude - 0.2).abs() < 1e-6);
+            let v = run(j, |_, _| 0.43).unwrap();
+            assert_eq!((v.surface, v.class), (j, FaultClass::HardOver), "{v:?}");
+            let v = run(j, |_, _| 0.0).unwrap();
+            assert_eq!((v.surface, v.class), (j, FaultClass::Float), "{v:?}");
+            let v = run(j, |_, d| 0.5 * d).unwrap();
+            assert_eq!(
+                (v.surface, v.class),
+                (j, FaultClass::LossOfEffectiveness),
+                "{v:?}"
+            );
+            assert!((v.magnitude - 0.5).abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn a_surface_seen_through_a_mismatched_model_is_isolated() {
+        // The aircraft's rudder column is off the model's by 37°.
+        let (b, mut iso) = setup();
+        let j = 4;
+        let col = b.column(j);
+        // Tilt by 37° (cos 0.8): a component of 0.75 |b_j| perpendicular to b_j.
+        let e = Vec3::new(0.0, 1.0, 0.0);
+        let perp = (e - col * (col.dot(&e) / col.norm_squared())).normalize();
+        let tilted = col.into_owned() + perp * (0.75 * col.norm());
+        for k in 0..300 {
+            let t = k as f64 * 1e-3;
+            let d = cmd(t)[j];
+            iso.push(&(tilted * (0.2 - d)), &cmd(t), 1e-3);
+        }
+        let v = iso.verdict().expect("isolated");
+        assert_eq!(v.surface, j, "{v:?}");
+        assert!(
+            v.fit < DiagnosisParams::default().isolation_fit,
+            "exercises the directional bar: {v:?}"
+        );
+    }
+
+    #[test]
+    fn an_additive_moment_is_not_a_surface() {
+        let (_, mut iso) = setup();
+        for k in 0..300 {
+            let t = k as f64 * 1e-3;
+            // A moment rotating through all axes fits no single column.
+            let s = Vec3::new((5.0 * t).sin(), (5.0 * t).cos(), 0.7 * (3.0 * t).sin());
+            iso.push(&s, &cmd(t), 1e-3);
+        }
+        assert!(iso.verdict().is_none());
+    }
+}

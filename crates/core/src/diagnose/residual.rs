@@ -1,0 +1,448 @@
+//! Detection: structured residual of the lumped fault estimate with an adaptive
+//! model-uncertainty threshold, debounced (threshold + hold time, hysteresis on release).
+//!
+//! Inputs per step (body FRD): the low-passed fault estimate f̂ (rad/s²), the model terms
+//! (rad/s², low-passed with the same filter so that the comparison is consistent): the
+//! rate-damping part `D(y) = I⁻¹ D y` and the gyroscopic part `G(y) = −I⁻¹ (y × I y)` of
+//! `A(y) y`, and `B u`; the observer error e_m = x̂ − y (rad/s) and `dt_s`.
+//! Output: [`ResidualOut`]: residual (rad/s²), the adaptive threshold on ‖f̂‖ (rad/s²), the raw
+//! and the debounced decision.
+//!
+//! Without a fault, f̂ ≈ r + ΔD(y) + ΔG(y) + ΔB u with ‖r‖ ≤ σ and relative model errors
+//! bounded by ρ_A (damping), ρ_G (gyroscopic) and ρ_B (control). The two parts of A(y) y get
+//! their own bounds because their errors are not proportional: an error common to the whole
+//! inertia scales the damping part and leaves the gyroscopic part exact, so one factor on
+//! A(y) y would both miss the real error's direction and allow one that cannot occur. The
+//! residual is the distance from f̂ to the set of estimates that model error alone can
+//! produce:
+//!
+//! ```text
+//! res = min_{|a| ≤ ρ_A, |g| ≤ ρ_G, |c| ≤ ρ_B} ‖f̂ − a·D(y) − g·G(y) − c·B u‖,
+//! fault ⇔ res > σ + margin
+//! ```
+//!
+//! (the distance to a zonotope, solved exactly: 0 inside, else the best of its six faces, each
+//! a box-constrained least-squares problem in two variables). This is tighter than the
+//! triangle bound `‖f̂‖ > σ + margin + ρ_A‖D‖ + ρ_G‖G‖ + ρ_B‖B u‖` for faults that do not line
+//! up with the model terms, and never looser. The reported threshold on ‖f̂‖ is
+//! `‖f̂‖ − res + σ + margin`.
+//! A second, independent test uses seed 000's ball: ‖e_m‖ > ball_factor · κσ + ball_noise
+//! (the noise term because κσ bounds the disturbance's share of e_m, not the gyro noise).
+
+use super::params::{DiagnosisParams, TIME_EPS_S};
+use crate::{Mat3, Vec3};
+
+/// Seed 000's ultimate bound on the observer error: `r0 = κ σ`, `κ = 2 λmax(P) / λmin(Qₗ)`
+/// (rad/s for σ in rad/s²·s… as in the paper: ‖e_m‖ ≤ r0).
+pub fn ball_radius(p: &Mat3, q_l: &Mat3, sigma_rad_s2: f64) -> f64 {
+    let ep = p.symmetric_eigenvalues();
+    let eq = q_l.symmetric_eigenvalues();
+    let lmax = ep.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let lmin = eq.iter().cloned().fold(f64::INFINITY, f64::min);
+    if lmin > 0.0 {
+        2.0 * lmax / lmin * sigma_rad_s2
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// Distance from `f` to `{a g + c h : |a| ≤ ra, |c| ≤ rb}` (exact).
+pub fn box_distance(f: &Vec3, g: &Vec3, h: &Vec3, ra: f64, rb: f64) -> f64 {
+    let gg = g.dot(g);
+    let hh = h.dot(h);
+    let gh = g.dot(h);
+    let fg = f.dot(g);
+    let fh = f.dot(h);
+    let dist = |a: f64, c: f64| (f - g * a - h * c).norm();
+    // Interior (unconstrained) solution, when the 2×2 normal equations are regular.
+    let det = gg * hh - gh * gh;
+    if det > 1e-12 * (gg * hh).max(1e-300) {
+        let a = (fg * hh - fh * gh) / det;
+        let c = (fh * gg - fg * gh) / det;
+        if a.abs() <= ra && c.abs() <= rb {
+            return dist(a, c);
+        }
+    }
+    let mut best = f64::INFINITY;
+    for a in [-ra, ra] {
+        let c = if hh > 0.0 {
+            ((fh - a * gh) / hh).clamp(-rb, rb)
+        } else {
+            0.0
+        };
+        best = best.min(dist(a, c));
+    }
+    for c in [-rb, rb] {
+        let a = if gg > 0.0 {
+            ((fg - c * gh) / gg).clamp(-ra, ra)
+        } else {
+            0.0
+        };
+        best = best.min(dist(a, c));
+    }
+    best
+}
+
+/// Distance from `f` to the zonotope `{a g + b h + c k : |a| ≤ ra, |b| ≤ rb, |c| ≤ rc}`
+/// (exact). Inside (a regular 3×3 solve within the box) it is 0; otherwise the closest point
+/// has at least one coefficient at its bound (on the boundary of a full zonotope; for a flat
+/// one, any point can be moved along the null space until a coefficient reaches its bound),
+/// so it is the best of the six faces, each a [`box_distance`].
+pub fn zonotope_distance(f: &Vec3, g: &Vec3, h: &Vec3, k: &Vec3, ra: f64, rb: f64, rc: f64) -> f64 {
+    if rc == 0.0 || k.norm_squared() == 0.0 {
+        return box_distance(f, g, h, ra, rb);
+    }
+    let m = Mat3::from_columns(&[*g, *h, *k]);
+    let scale = g.norm() * h.norm() * k.norm();
+    if m.determinant().abs() > 1e-12 * scale.max(1e-300) {
+        if let Some(inv) = m.try_inverse() {
+            let c = inv * f;
+            if c[0].abs() <= ra && c[1].abs() <= rb && c[2].abs() <= rc {
+                return 0.0;
+            }
+        }
+    }
+    let mut best = f64::INFINITY;
+    for s in [-1.0, 1.0] {
+        best = best.min(box_distance(&(f - g * (s * ra)), h, k, rb, rc));
+        best = best.min(box_distance(&(f - h * (s * rb)), g, k, ra, rc));
+        best = best.min(box_distance(&(f - k * (s * rc)), g, h, ra, rb));
+    }
+    best
+}
+
+/// The model terms that the model-uncertainty set is built on (rad/s², body FRD).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ModelTerms {
+    /// Rate-damping part of A(y) y: `I⁻¹ D y`.
+    pub damping: Vec3,
+    /// Gyroscopic part of A(y) y: `−I⁻¹ (y × I y)`.
+    pub gyroscopic: Vec3,
+    /// Control term `B u`.
+    pub control: Vec3,
+}
+
+impl ModelTerms {
+    /// Model terms of `model` at rates `y` (rad/s) and deflections `u` (rad).
+    pub fn of(model: &crate::model::ControlModel, y: &Vec3, u: &crate::SurfaceVec) -> Self {
+        Self {
+            damping: model.damping_term(y),
+            gyroscopic: model.gyroscopic_term(y),
+            control: model.b() * u,
+        }
+    }
+
+    /// First-order low-pass towards `x` with gain `a` ∈ (0, 1].
+    pub fn follow(&mut self, x: &Self, a: f64) {
+        self.damping += (x.damping - self.damping) * a;
+        self.gyroscopic += (x.gyroscopic - self.gyroscopic) * a;
+        self.control += (x.control - self.control) * a;
+    }
+}
+
+/// One step's detection result.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ResidualOut {
+    /// Distance of f̂ from what model error can explain (rad/s²).
+    pub residual_rad_s2: f64,
+    /// ‖f̂_lp‖ (rad/s²).
+    pub f_norm_rad_s2: f64,
+    /// Adaptive threshold on ‖f̂_lp‖ (rad/s²).
+    pub threshold_rad_s2: f64,
+    /// Above the threshold at this step (before debounce), either test.
+    pub above: bool,
+    /// Debounced decision.
+    pub detected: bool,
+    /// How long the current excursion has lasted (s).
+    pub above_for_s: f64,
+}
+
+/// Debounced residual test. No allocation.
+#[derive(Debug, Clone)]
+pub struct ResidualDetector {
+    rho_a: f64,
+    rho_g: f64,
+    rho_b: f64,
+    floor_rad_s2: f64,
+    ball_rad_s: f64,
+    hold_s: f64,
+    strong_ratio: f64,
+    strong_hold_s: f64,
+    clear_s: f64,
+    exit_ratio: f64,
+    above_s: f64,
+    strong_s: f64,
+    below_s: f64,
+    detected: bool,
+}
+
+impl ResidualDetector {
+    /// `ball_rad_s` is the ‖e_m‖ limit (ball_factor · r0 + ball_noise; ∞ disables it; so does
+    /// ball_factor = 0).
+    pub fn new(p: &DiagnosisParams, ball_rad_s: f64) -> Self {
+        Self {
+            rho_a: p.rel_error_a,
+            rho_g: p.rel_error_gyro,
+            rho_b: p.rel_error_b,
+            floor_rad_s2: p.sigma_rad_s2 + p.margin_rad_s2,
+            ball_rad_s: if p.ball_factor > 0.0 {
+                ball_rad_s
+            } else {
+                f64::INFINITY
+            },
+            hold_s: p.hold_s,
+            strong_ratio: p.strong_ratio,
+            strong_hold_s: p.strong_hold_s,
+            clear_s: p.clear_s,
+            exit_ratio: p.exit_ratio,
+            above_s: 0.0,
+            strong_s: 0.0,
+            below_s: 0.0,
+            detected: false,
+        }
+    }
+
+    pub fn reset(&mut self) {
+        self.above_s = 0.0;
+        self.strong_s = 0.0;
+        self.below_s = 0.0;
+        self.detected = false;
+    }
+
+    /// σ + margin (rad/s²).
+    pub fn floor_rad_s2(&self) -> f64 {
+        self.floor_rad_s2
+    }
+
+    /// One step: `f` = low-passed f̂, `terms` = the low-passed model terms (damping part
+    /// `I⁻¹ D y`, gyroscopic part `−I⁻¹ (y × I y)`, `B u`; rad/s²), `e_m` the observer error
+    /// (rad/s).
+    pub fn step(&mut self, f: &Vec3, terms: &ModelTerms, e_m: &Vec3, dt_s: f64) -> ResidualOut {
+        let res = zonotope_distance(
+            f,
+            &terms.damping,
+            &terms.control,
+            &terms.gyroscopic,
+            self.rho_a,
+            self.rho_b,
+            self.rho_g,
+        );
+        let fnorm = f.norm();
+        let ball_ratio = e_m.norm() / self.ball_rad_s;
+        let ratio = (res / self.floor_rad_s2).max(ball_ratio);
+        let above = ratio > 1.0;
+        if above {
+            self.above_s += dt_s;
+        } else {
+            self.above_s = 0.0;
+        }
+        // A strong excursion (the structured residual far above its floor) has its own,
+        // shorter debounce; the ball test keeps the normal one.
+        if res > self.strong_ratio * self.floor_rad_s2 {
+            self.strong_s += dt_s;
+        } else {
+            self.strong_s = 0.0;
+        }
+        let held = self.above_s >= self.hold_s - TIME_EPS_S
+            || self.strong_s >= self.strong_hold_s - TIME_EPS_S;
+        if !self.detected && above && held {
+            self.detected = true;
+            self.below_s = 0.0;
+        } else if self.detected {
+            if ratio < self.exit_ratio {
+                self.below_s += dt_s;
+                if self.below_s >= self.clear_s - TIME_EPS_S {
+                    self.detected = false;
+                }
+            } else {
+                self.below_s = 0.0;
+            }
+        }
+        ResidualOut {
+            residual_rad_s2: res,
+            f_norm_rad_s2: fnorm,
+            threshold_rad_s2: fnorm - res + self.floor_rad_s2,
+            above,
+            detected: self.detected,
+            above_for_s: self.above_s,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn box_distance_is_exact() {
+        let g = Vec3::new(1.0, 0.0, 0.0);
+        let h = Vec3::new(0.0, 1.0, 0.0);
+        // Inside the box: only the z component is left.
+        assert!((box_distance(&Vec3::new(0.1, -0.1, 0.3), &g, &h, 0.2, 0.2) - 0.3).abs() < 1e-12);
+        // Outside in x by 0.3.
+        assert!((box_distance(&Vec3::new(0.5, 0.0, 0.0), &g, &h, 0.2, 0.2) - 0.3).abs() < 1e-12);
+        // Brute force on a skewed pair.
+        let g = Vec3::new(1.0, 0.4, -0.2);
+        let h = Vec3::new(0.3, 1.0, 0.5);
+        let f = Vec3::new(0.9, -0.4, 0.7);
+        let mut brute = f64::INFINITY;
+        for i in 0..=400 {
+            for j in 0..=400 {
+                let a = -0.3 + 0.6 * i as f64 / 400.0;
+                let c = -0.3 + 0.6 * j as f64 / 400.0;
+                brute = brute.min((f - g * a - h * c).norm());
+            }
+        }
+        let d = box_distance(&f, &g, &h, 0.3, 0.3);
+        assert!(d <= brute + 1e-12 && brute - d < 2e-3, "{d} vs {brute}");
+        // Never looser than the triangle bound.
+        assert!(d >= f.norm() - 0.3 * g.norm() - 0.3 * h.norm() - 1e-12);
+    }
+
+    #[test]
+    fn zonotope_distance_is_exact() {
+        let g = Vec3::new(1.0, 0.4, -0.2);
+        let h = Vec3::new(0.3, 1.0, 0.5);
+        let k = Vec3::new(-0.2, 0.3, 1.0);
+        let brute = |f: &Vec3, k: &Vec3| {
+            let n = 60;
+            let mut best = f64::INFINITY;
+            for i in 0..=n {
+                for j in 0..=n {
+                    for l in 0..=n {
+                        let c = |m: usize| -0.3 + 0.6 * m as f64 / n as f64;
+                        best = best.min((f - g * c(i) - h * c(j) - k * c(l)).norm());
+                    }
+                }
+            }
+            best
+        };
+        // Inside, outside, and a flat zonotope (k in the plane of g and h).
+        let flat = g * 0.5 - h * 0.7;
+        for (f, kk) in [
+            (Vec3::new(0.1, -0.1, 0.05), k),
+            (Vec3::new(0.9, -0.4, 0.7), k),
+            (Vec3::new(-0.2, 1.5, -0.9), k),
+            (Vec3::new(0.9, -0.4, 0.7), flat),
+            (Vec3::new(0.2, 0.1, 0.6), flat),
+        ] {
+            let d = zonotope_distance(&f, &g, &h, &kk, 0.3, 0.3, 0.3);
+            let b = brute(&f, &kk);
+            assert!(d <= b + 1e-12 && b - d < 2e-2, "{d} vs {b} for {f}");
+        }
+        assert_eq!(
+            zonotope_distance(&Vec3::new(0.1, -0.1, 0.05), &g, &h, &k, 0.3, 0.3, 0.3),
+            0.0
+        );
+        // ρ = 0 on the third term is the two-term box.
+        let f = Vec3::new(0.9, -0.4, 0.7);
+        assert_eq!(
+            zonotope_distance(&f, &g, &h, &k, 0.3, 0.3, 0.0),
+            box_distance(&f, &g, &h, 0.3, 0.3)
+        );
+    }
+
+    #[test]
+    fn ball_radius_of_the_paper() {
+        use crate::params::RbfParams;
+        // The paper's P and Qₗ at its σ = 0.5: r0 = 2 λmax(P)/λmin(Qₗ) σ ≈ 1.0 rad/s.
+        let p = RbfParams::paper();
+        let r0 = ball_radius(&p.p_matrix(), &p.q_lyapunov(), 0.5);
+        assert!(r0 > 0.5 && r0 < 5.0, "{r0}");
+        // The default Qₗ = 100 P: r0 = 2 λmax(P)/(100 λmin(P)) σ.
+        let d = RbfParams::default();
+        let r0d = ball_radius(&d.p_matrix(), &d.q_lyapunov(), 0.5);
+        let ev = d.p_matrix().symmetric_eigenvalues();
+        let (lmin, lmax) = (ev.min(), ev.max());
+        assert!(
+            (r0d - 2.0 * lmax / (100.0 * lmin) * 0.5).abs() < 1e-12,
+            "{r0d}"
+        );
+    }
+
+    #[test]
+    fn debounce_and_hysteresis() {
+        let p = DiagnosisParams {
+            sigma_rad_s2: 0.2,
+            margin_rad_s2: 0.1,
+            hold_s: 0.04,
+            clear_s: 0.1,
+            exit_ratio: 0.8,
+            ..Default::default()
+        };
+        let mut d = ResidualDetector::new(&p, f64::INFINITY);
+        let z = ModelTerms::default();
+        let zv = Vec3::zeros();
+        let big = Vec3::new(0.5, 0.0, 0.0);
+        let dt = 0.01;
+        // A 30 ms spike does not detect.
+        for _ in 0..3 {
+            assert!(!d.step(&big, &z, &zv, dt).detected);
+        }
+        d.step(&zv, &z, &zv, dt);
+        // 40 ms above detects on the 4th step.
+        let mut when = None;
+        for k in 0..10 {
+            if d.step(&big, &z, &zv, dt).detected && when.is_none() {
+                when = Some(k);
+            }
+        }
+        assert_eq!(when, Some(3));
+        // Between exit_ratio·thr and thr: stays detected.
+        for _ in 0..50 {
+            assert!(d.step(&Vec3::new(0.27, 0.0, 0.0), &z, &zv, dt).detected);
+        }
+        // Below: clears after clear_s.
+        let mut cleared = None;
+        for k in 0..20 {
+            if !d.step(&Vec3::new(0.1, 0.0, 0.0), &z, &zv, dt).detected && cleared.is_none() {
+                cleared = Some(k);
+            }
+        }
+        assert_eq!(cleared, Some(9));
+    }
+
+    #[test]
+    fn strong_excursion_has_the_shorter_hold() {
+        let p = DiagnosisParams {
+            sigma_rad_s2: 0.2,
+            margin_rad_s2: 0.1,
+            hold_s: 0.04,
+            strong_ratio: 3.0,
+            strong_hold_s: 0.01,
+            ..Default::default()
+        };
+        let z = ModelTerms::default();
+        let zv = Vec3::zeros();
+        let dt = 0.005;
+        let first = |f: Vec3| {
+            let mut d = ResidualDetector::new(&p, f64::INFINITY);
+            (0..20).find(|_| d.step(&f, &z, &zv, dt).detected)
+        };
+        // 2× the floor (0.6): the normal 40 ms hold, detected on the 8th step.
+        assert_eq!(first(Vec3::new(0.6, 0.0, 0.0)), Some(7));
+        // 4× the floor (1.2): 10 ms, the 2nd step.
+        assert_eq!(first(Vec3::new(1.2, 0.0, 0.0)), Some(1));
+        // Exactly at 3× is not strong.
+        assert_eq!(first(Vec3::new(0.9, 0.0, 0.0)), Some(7));
+    }
+
+    #[test]
+    fn model_error_is_not_a_fault() {
+        let p = DiagnosisParams::default();
+        let mut d = ResidualDetector::new(&p, f64::INFINITY);
+        let t = ModelTerms {
+            damping: Vec3::new(-3.0, 0.5, 0.1),
+            gyroscopic: Vec3::new(0.1, -0.4, 0.05),
+            control: Vec3::new(2.0, -1.0, 0.3),
+        };
+        // 20 % error on every term plus a disturbance at the bound.
+        let f = t.damping * 0.2 - t.gyroscopic * 0.2 - t.control * 0.2 + Vec3::new(0.0, 0.0, 0.2);
+        for _ in 0..100 {
+            assert!(!d.step(&f, &t, &Vec3::zeros(), 0.01).above);
+        }
+        let f2 = f + Vec3::new(0.0, 0.0, 0.5);
+        let o = d.step(&f2, &t, &Vec3::zeros(), 0.01);
+        assert!(o.above && o.f_norm_rad_s2 > o.threshold_rad_s2);
+    }
+}

@@ -1,0 +1,405 @@
+//! [`Seed000Diagnoser`]: detection, isolation, classification and magnitude estimation on top
+//! of any estimator of seed 000's lumped fault `E f` (the RBF observer, the high-gain
+//! observer, ...).
+//!
+//! Inputs per step: a [`DiagnosisInput`] (f̂ in rad/s², e_m in rad/s, y in rad/s, the commanded
+//! deflections in rad, optional Euler attitude in rad) and `dt_s`. Output: a [`Diagnosis`]
+//! with every field filled. Body FRD.
+//!
+//! Pipeline:
+//! 0. Nothing is decided for `arm_s` after a reset (estimator convergence).
+//! 1. f̂, the damping and gyroscopic parts of A(y) y, and B u_cmd are low-passed (time
+//!    constant `filter_tau_s`).
+//! 2. Detection: [`ResidualDetector`] (structured residual against σ + margin and the
+//!    ρ_A, ρ_G, ρ_B model-uncertainty set, plus the ‖e_m‖ > r0 ball test), or, with
+//!    `detector = indicator`, seed 003's d(k) on f̂ against β ([`FaultIndicator`]); both
+//!    debounced by `hold_s` with release after `clear_s` below `exit_ratio` × threshold.
+//! 3. Isolation/classification: when an excursion starts, f̂_lp is frozen as the baseline and
+//!    the [`Isolator`] window restarts; it is fed `f̂_lp − baseline` and δ_cmd for the first
+//!    `isolation_settle_s` of the excursion, after which its verdict holds until the excursion
+//!    (or the detection) ends: later samples carry the model error's drift since the baseline
+//!    more than they carry new evidence.
+//! 4. Gyro: with attitude, the [`GyroMonitor`] compares the gyro with the attitude's rates; a
+//!    gyro detection takes precedence (a gyro bias b also shows in f̂ as ≈ −A(y) b). Without
+//!    attitude gyro faults are not isolable by this detector (see [`super::gyro`]).
+//!
+//! Flags: ACTUATOR | STUCK/HARDOVER/FLOAT/LOSS_OF_EFFECTIVENESS for an isolated surface,
+//! ADDITIVE for an unattributed moment fault, GYRO | GYRO_BIAS/GYRO_DRIFT for a gyro axis.
+
+use super::gyro::GyroMonitor;
+use super::indicator::FaultIndicator;
+use super::isolate::Isolator;
+use super::params::{DetectorKind, DiagnosisParams, DiagnosisParamsError, TIME_EPS_S};
+use super::residual::{ball_radius, ModelTerms, ResidualDetector};
+use super::{flags, Diagnoser, Diagnosis, DiagnosisInput, Element, FaultClass};
+use crate::model::ControlModel;
+use crate::params::RbfParams;
+use crate::{SurfaceVec, Vec3, MAX_SURFACES};
+
+/// Time constant of the pre-excursion baseline of f̂ (s): slow against a fault's rise
+/// (tens of ms), fast against manoeuvre-dependent model-error drift (seconds).
+pub const BASELINE_TAU_S: f64 = 0.5;
+
+#[derive(Debug, Clone)]
+pub struct Seed000Diagnoser {
+    model: ControlModel,
+    params: DiagnosisParams,
+    residual: ResidualDetector,
+    indicator: FaultIndicator,
+    isolator: Isolator,
+    gyro: GyroMonitor,
+    primed: bool,
+    /// Time since reset (s), for the arming delay.
+    since_reset_s: f64,
+    f_lp: Vec3,
+    /// Low-passed model terms (damping, gyroscopic, control).
+    terms_lp: ModelTerms,
+    baseline: Vec3,
+    in_excursion: bool,
+    /// Time since the current excursion began (s).
+    excursion_s: f64,
+    // Indicator-mode debounce.
+    ind_above_s: f64,
+    ind_below_s: f64,
+    ind_detected: bool,
+}
+
+impl Seed000Diagnoser {
+    /// `limits_rad`: the surface position limits (rad), one per surface; `observer`: the RBF
+    /// observer's P and Qₗ for seed 000's ball radius r0 = 2 λmax(P)/λmin(Qₗ) σ.
+    pub fn new(
+        model: ControlModel,
+        limits_rad: &[f64],
+        params: &DiagnosisParams,
+        observer: &RbfParams,
+    ) -> Result<Self, DiagnosisParamsError> {
+        params.validate()?;
+        let r0 = ball_radius(
+            &observer.p_matrix(),
+            &observer.q_lyapunov(),
+            params.sigma_rad_s2,
+        );
+        Ok(Self {
+            model,
+            params: *params,
+            residual: ResidualDetector::new(
+                params,
+                params.ball_factor * r0 + params.ball_noise_rad_s,
+            ),
+            indicator: FaultIndicator::new(params.indicator_window, params.indicator_var),
+            isolator: Isolator::new(model.b(), model.n_surfaces(), limits_rad, params),
+            gyro: GyroMonitor::new(params),
+            primed: false,
+            since_reset_s: 0.0,
+            f_lp: Vec3::zeros(),
+            terms_lp: ModelTerms::default(),
+            baseline: Vec3::zeros(),
+            in_excursion: false,
+            excursion_s: 0.0,
+            ind_above_s: 0.0,
+            ind_below_s: 0.0,
+            ind_detected: false,
+        })
+    }
+
+    /// The debounce of the indicator mode (same rules as the residual's).
+    fn indicator_step(&mut self, d: f64, dt_s: f64) -> (bool, bool) {
+        let p = &self.params;
+        let above = d > p.indicator_beta;
+        self.ind_above_s = if above { self.ind_above_s + dt_s } else { 0.0 };
+        if !self.ind_detected && above && self.ind_above_s >= p.hold_s - TIME_EPS_S {
+            self.ind_detected = true;
+            self.ind_below_s = 0.0;
+        } else if self.ind_detected {
+            if d < p.exit_ratio * p.indicator_beta {
+                self.ind_below_s += dt_s;
+                if self.ind_below_s >= p.clear_s - TIME_EPS_S {
+                    self.ind_detected = false;
+                }
+            } else {
+                self.ind_below_s = 0.0;
+            }
+        }
+        (above, self.ind_detected)
+    }
+}
+
+fn surface_flags(class: FaultClass) -> u32 {
+    flags::ACTUATOR
+        | match class {
+            FaultClass::Stuck => flags::STUCK,
+            FaultClass::HardOver => flags::HARDOVER,
+            FaultClass::Float => flags::FLOAT,
+            FaultClass::LossOfEffectiveness => flags::LOSS_OF_EFFECTIVENESS,
+            _ => 0,
+        }
+}
+
+impl Diagnoser for Seed000Diagnoser {
+    fn name(&self) -> &'static str {
+        "seed000"
+    }
+
+    fn reset(&mut self) {
+        self.residual.reset();
+        self.indicator.reset();
+        self.isolator.reset();
+        self.gyro.reset();
+        self.primed = false;
+        self.since_reset_s = 0.0;
+        self.in_excursion = false;
+        self.ind_above_s = 0.0;
+        self.ind_below_s = 0.0;
+        self.ind_detected = false;
+    }
+
+    fn step(&mut self, input: &DiagnosisInput, dt_s: f64) -> Diagnosis {
+        let est = input.estimate;
+        let y = input.gyro_rad_s;
+        let u: SurfaceVec = input.surfaces_rad;
+        let terms = ModelTerms::of(&self.model, &y, &u);
+        if !self.primed {
+            self.f_lp = est.fault_rad_s2;
+            self.terms_lp = terms;
+            self.baseline = self.f_lp;
+            self.primed = true;
+        } else {
+            let a = if self.params.filter_tau_s > 0.0 {
+                1.0 - (-dt_s / self.params.filter_tau_s).exp()
+            } else {
+                1.0
+            };
+            self.f_lp += (est.fault_rad_s2 - self.f_lp) * a;
+            self.terms_lp.follow(&terms, a);
+        }
+        self.since_reset_s += dt_s;
+        if self.since_reset_s < self.params.arm_s - TIME_EPS_S {
+            // Not armed: follow the signals, decide nothing.
+            self.baseline = self.f_lp;
+            return Diagnosis::default();
+        }
+        let r = self
+            .residual
+            .step(&self.f_lp, &self.terms_lp, &est.residual_rad_s, dt_s);
+        let d_ind = self.indicator.push(&est.fault_rad_s2).max();
+        let (above, detected, residual_norm, threshold) = match self.params.detector {
+            DetectorKind::Residual => (r.above, r.detected, r.f_norm_rad_s2, r.threshold_rad_s2),
+            DetectorKind::Indicator => {
+                let (a, d) = self.indicator_step(d_ind, dt_s);
+                (a, d, d_ind, self.params.indicator_beta)
+            }
+        };
+        // Isolation window follows the excursion.
+        if (above || detected) && !self.in_excursion {
+            self.in_excursion = true;
+            self.excursion_s = 0.0;
+            self.isolator.reset();
+        } else if !(above || detected) && self.in_excursion {
+            self.in_excursion = false;
+        }
+        if self.in_excursion {
+            // Samples until the excursion has lasted `isolation_settle_s`; then the verdict holds.
+            if self.excursion_s < self.params.isolation_settle_s - TIME_EPS_S {
+                self.isolator.push(&(self.f_lp - self.baseline), &u, dt_s);
+            }
+            self.excursion_s += dt_s;
+        } else {
+            // Baseline: what f̂ was before the excursion. A slow follower of f̂_lp, so that the
+            // rise of the fault just before the threshold crossing is not in it.
+            let a = 1.0 - (-dt_s / BASELINE_TAU_S).exp();
+            self.baseline += (self.f_lp - self.baseline) * a;
+        }
+        let g = input.attitude_rad.map(|e| self.gyro.step(&y, &e, dt_s));
+
+        let mut out = Diagnosis {
+            residual_norm,
+            threshold,
+            ..Diagnosis::default()
+        };
+        if let Some(g) = g.filter(|g| g.detected) {
+            let axis = g.axis.unwrap_or(0);
+            out.detected = true;
+            out.element = Some(Element::Gyro(axis));
+            out.gyro_bias_rad_s[axis] = g.bias_rad_s;
+            if g.is_drift {
+                out.class = Some(FaultClass::GyroDrift);
+                out.magnitude = g.drift_rad_s2;
+                out.flags = flags::GYRO | flags::GYRO_DRIFT;
+            } else {
+                out.class = Some(FaultClass::GyroBias);
+                out.magnitude = g.bias_rad_s;
+                out.flags = flags::GYRO | flags::GYRO_BIAS;
+            }
+            return out;
+        }
+        if detected {
+            out.detected = true;
+            // A gyro excursion under way: wait for the gyro verdict rather than blame a surface.
+            let gyro_pending = g.is_some_and(|g| g.above.is_some());
+            match self.isolator.verdict().filter(|_| !gyro_pending) {
+                Some(v) => {
+                    out.element = Some(Element::Surface(v.surface));
+                    out.class = Some(v.class);
+                    out.flags = surface_flags(v.class);
+                    match v.class {
+                        FaultClass::LossOfEffectiveness => {
+                            out.magnitude = v.magnitude;
+                            out.effectiveness[v.surface] = v.magnitude.clamp(0.0, 1.0);
+                        }
+                        FaultClass::Float => {
+                            out.magnitude = 0.0;
+                            out.effectiveness[v.surface] = 0.0;
+                            out.stuck_rad[v.surface] = 0.0;
+                        }
+                        _ => {
+                            out.magnitude = v.magnitude;
+                            out.effectiveness[v.surface] = 0.0;
+                            out.stuck_rad[v.surface] = v.magnitude;
+                        }
+                    }
+                }
+                None => {
+                    out.element = Some(Element::Unknown);
+                    out.class = Some(FaultClass::Additive);
+                    out.flags = flags::ADDITIVE;
+                    out.magnitude = (self.f_lp - self.baseline).norm();
+                }
+            }
+        }
+        debug_assert!(out.effectiveness.len() == MAX_SURFACES);
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::estimate::Estimate;
+    use crate::Airframe;
+
+    fn diag() -> (ControlModel, Seed000Diagnoser) {
+        let m = ControlModel::from_airframe(&Airframe::cao2019());
+        let d = Seed000Diagnoser::new(
+            m,
+            &[0.4363; 5],
+            &DiagnosisParams::default(),
+            &RbfParams::default(),
+        )
+        .unwrap();
+        (m, d)
+    }
+
+    #[test]
+    fn perfect_estimate_of_a_stuck_rudder() {
+        let (m, mut d) = diag();
+        let mut first = None;
+        let mut last = Diagnosis::default();
+        fly_stuck_rudder(
+            &m,
+            &mut d,
+            3500,
+            |_| Vec3::zeros(),
+            |t, dg| {
+                last = *dg;
+                if dg.detected && first.is_none() {
+                    first = Some(t - 2.5);
+                }
+            },
+        );
+        assert!(first.unwrap() < 0.1, "{first:?}");
+        assert_eq!(last.element, Some(Element::Surface(4)));
+        assert_eq!(last.class, Some(FaultClass::Stuck));
+        assert!((last.stuck_rad[4] - 0.3).abs() < 0.02, "{last:?}");
+        assert_eq!(last.flags, flags::ACTUATOR | flags::STUCK);
+        assert_eq!(last.effectiveness[4], 0.0);
+    }
+
+    /// Step `d` for `steps` ms on a manoeuvre with the rudder stuck at 0.3 rad from 2.5 s, plus
+    /// `extra(t)` in the fault estimate; `each(t, diagnosis)` sees every step.
+    fn fly_stuck_rudder(
+        m: &ControlModel,
+        d: &mut Seed000Diagnoser,
+        steps: usize,
+        extra: impl Fn(f64) -> Vec3,
+        mut each: impl FnMut(f64, &Diagnosis),
+    ) {
+        let dt = 1e-3;
+        for k in 0..steps {
+            let t = k as f64 * dt;
+            let mut u = SurfaceVec::zeros();
+            u[4] = 0.05 * (2.0 * t).sin();
+            u[0] = -0.05 * (3.0 * t).sin();
+            u[1] = -u[0];
+            let mut f = extra(t);
+            if t >= 2.5 {
+                f += m.b().column(4) * (0.3 - u[4]);
+            }
+            let est = Estimate {
+                fault_rad_s2: f,
+                ..Default::default()
+            };
+            let inp = DiagnosisInput {
+                t_s: t,
+                estimate: &est,
+                gyro_rad_s: Vec3::zeros(),
+                surfaces_rad: u,
+                attitude_rad: None,
+            };
+            each(t, &d.step(&inp, dt));
+        }
+    }
+
+    /// The stuck rudder of [`fly_stuck_rudder`]; from 3.8 s a growing roll error, larger than
+    /// the rudder's signature by the end (a drifting model error). Returns the diagnosis at
+    /// 3.7 s and at the end.
+    fn rudder_then_drift(settle_s: f64) -> (Diagnosis, Diagnosis) {
+        let (m, mut d) = diag();
+        d.params.isolation_settle_s = settle_s;
+        let col0 = m.b().column(0).into_owned();
+        let drift = |t: f64| {
+            if t >= 3.8 {
+                col0 * (2.0 * (t - 3.8))
+            } else {
+                Vec3::zeros()
+            }
+        };
+        let (mut at, mut last) = (Diagnosis::default(), Diagnosis::default());
+        fly_stuck_rudder(&m, &mut d, 5000, drift, |t, dg| {
+            last = *dg;
+            if (t - 3.7).abs() < 0.5e-3 {
+                at = *dg;
+            }
+        });
+        (at, last)
+    }
+
+    /// After `isolation_settle_s` the verdict holds: a signature that later turns towards
+    /// another surface's column (as the model error drifts) does not move the blame.
+    #[test]
+    fn the_isolation_verdict_settles() {
+        let (at, last) = rudder_then_drift(DiagnosisParams::default().isolation_settle_s);
+        assert_eq!(at.element, Some(Element::Surface(4)), "{at:?}");
+        assert!(last.detected);
+        assert_eq!(last.element, Some(Element::Surface(4)), "held: {last:?}");
+        assert_eq!(last.class, at.class);
+        // Without the settling the late samples move the blame.
+        let (_, last) = rudder_then_drift(1e3);
+        assert_ne!(last.element, Some(Element::Surface(4)), "{last:?}");
+    }
+
+    #[test]
+    fn bad_params_are_refused() {
+        let m = ControlModel::from_airframe(&Airframe::cao2019());
+        let p = DiagnosisParams {
+            hold_s: f64::NAN,
+            ..Default::default()
+        };
+        assert!(Seed000Diagnoser::new(m, &[0.4; 5], &p, &RbfParams::default()).is_err());
+        let p = DiagnosisParams {
+            isolation_settle_s: 0.1,
+            isolation_window_s: 0.15,
+            ..Default::default()
+        };
+        assert!(p.validate().is_err(), "settle shorter than the window");
+    }
+}

@@ -1,0 +1,206 @@
+//! Control-oriented model of the attitude plant (seed 000 eq. 6): `ẋ = A(x) x + B u + Q`.
+//!
+//! Inputs: an [`Airframe`](crate::Airframe). Outputs: `A(x)` (1/s), `B` (rad/s² per rad
+//! of each surface), `Q` (rad/s²), all in body FRD, `x = [p, q, r]` in rad/s.
+//!
+//! **(reading)** The printed eq. 7 lost its signs in extraction, so the factorisation is
+//! derived from eq. 3 itself: with inertia `I`, the rate-damping moment `D x`
+//! (`D` from `C_lp, C_lr, C_mq, C_nr`), the control moment `M_δ u` and the constant moment
+//! `M_0` (`C_lβ β`, `C_M1 + C_mα α`, `C_nβ β`),
+//!
+//! ```text
+//! I⁻¹ (M − x × I x) = I⁻¹ (D − [x]ₓ I) x + I⁻¹ M_δ u + I⁻¹ M_0
+//!                      \______A(x)_____/   \__B__/     \_Q_/
+//! ```
+//!
+//! which equals the right-hand side of eq. 3 for every x and u (tested against the
+//! independent implementation in `mavftc_sitl::plant`, whose tests hold the check).
+
+use crate::{Airframe, Effectiveness, Mat3, SurfaceVec, Vec3};
+
+/// Skew-symmetric cross-product matrix: `skew(a) b = a × b`.
+#[inline]
+pub fn skew(a: &Vec3) -> Mat3 {
+    Mat3::new(0.0, -a[2], a[1], a[2], 0.0, -a[0], -a[1], a[0], 0.0)
+}
+
+/// The model matrices of one airframe at its flight condition. Plain data, `Copy`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControlModel {
+    n_surfaces: usize,
+    inertia: Mat3,
+    inertia_inv: Mat3,
+    /// Rate-damping moment per rad/s (N·m·s/rad).
+    damping: Mat3,
+    b: Effectiveness,
+    q: Vec3,
+    /// Whether `A(x)` has the rigid-body term `−I⁻¹ [x]ₓ I` (false for a rate-loop model).
+    gyroscopic: bool,
+}
+
+/// Relative errors applied to a model to study mismatch (1.0 = exact).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Mismatch {
+    /// Factor on every inertia term.
+    pub inertia: f64,
+    /// Factor on the rate-damping derivatives.
+    pub damping: f64,
+    /// Factor on the control derivatives.
+    pub control: f64,
+}
+
+impl Default for Mismatch {
+    fn default() -> Self {
+        Self {
+            inertia: 1.0,
+            damping: 1.0,
+            control: 1.0,
+        }
+    }
+}
+
+impl ControlModel {
+    pub fn from_airframe(af: &Airframe) -> Self {
+        Self::with_mismatch(af, &Mismatch::default())
+    }
+
+    /// The model an estimator would hold if its airframe data were off by `mm`.
+    pub fn with_mismatch(af: &Airframe, mm: &Mismatch) -> Self {
+        let inertia = af.inertia() * mm.inertia;
+        // Invertibility is guaranteed by airframe validation.
+        let inertia_inv = inertia.try_inverse().unwrap_or_else(Mat3::zeros);
+        let qs = af.dynamic_pressure_pa() * af.geometry.wing_area_m2;
+        let (b, c, v) = (
+            af.geometry.wing_span_m,
+            af.geometry.mean_chord_m,
+            af.flight.airspeed_m_s,
+        );
+        let a = &af.aero;
+        let damping = Mat3::new(
+            qs * b * a.cl_p * b / (2.0 * v),
+            0.0,
+            qs * b * a.cl_r * b / (2.0 * v),
+            0.0,
+            qs * c * a.cm_q * c / (2.0 * v),
+            0.0,
+            0.0,
+            0.0,
+            qs * b * a.cn_r * b / (2.0 * v),
+        ) * mm.damping;
+        let mut m_delta = Effectiveness::zeros();
+        for (j, s) in af.surfaces.iter().enumerate() {
+            m_delta[(0, j)] = qs * b * s.cl_per_rad * mm.control;
+            m_delta[(1, j)] = qs * c * s.cm_per_rad * mm.control;
+            m_delta[(2, j)] = qs * b * s.cn_per_rad * mm.control;
+        }
+        let (alpha, beta) = (af.flight.alpha_rad, af.flight.beta_rad);
+        let m0 = Vec3::new(
+            qs * b * a.cl_beta * beta,
+            qs * c * (a.cm_0 + a.cm_alpha * alpha),
+            qs * b * a.cn_beta * beta,
+        );
+        Self {
+            n_surfaces: af.n_surfaces(),
+            inertia,
+            inertia_inv,
+            damping,
+            b: inertia_inv * m_delta,
+            q: inertia_inv * m0,
+            gyroscopic: true,
+        }
+    }
+
+    /// The closed rate loop of an autopilot as a control-oriented model:
+    /// `ẋ = −x/τ + x_sp/τ` per axis, so `A = −I/τ`, `B = [I/τ, 0]` (the three "surfaces"
+    /// are the rate setpoints p, q, r in rad/s), `Q = 0`. The companion's FTC acts on it.
+    pub fn rate_loop(tau_s: f64) -> Self {
+        let mut b = Effectiveness::zeros();
+        for i in 0..3 {
+            b[(i, i)] = 1.0 / tau_s;
+        }
+        Self {
+            n_surfaces: 3,
+            inertia: Mat3::identity(),
+            inertia_inv: Mat3::identity(),
+            damping: -Mat3::identity() / tau_s,
+            b,
+            q: Vec3::zeros(),
+            gyroscopic: false,
+        }
+    }
+
+    /// `A(x)` (1/s).
+    #[inline]
+    pub fn a(&self, x: &Vec3) -> Mat3 {
+        if self.gyroscopic {
+            self.inertia_inv * (self.damping - skew(x) * self.inertia)
+        } else {
+            self.inertia_inv * self.damping
+        }
+    }
+
+    /// The rate-damping part of `A(x) x`: `I⁻¹ D x` (rad/s²).
+    #[inline]
+    pub fn damping_term(&self, x: &Vec3) -> Vec3 {
+        self.inertia_inv * (self.damping * x)
+    }
+
+    /// The gyroscopic (rigid-body) part of `A(x) x`: `−I⁻¹ (x × I x)` (rad/s²); zero for a
+    /// rate-loop model. `damping_term(x) + gyroscopic_term(x) = A(x) x`.
+    #[inline]
+    pub fn gyroscopic_term(&self, x: &Vec3) -> Vec3 {
+        if self.gyroscopic {
+            -(self.inertia_inv * (skew(x) * (self.inertia * x)))
+        } else {
+            Vec3::zeros()
+        }
+    }
+
+    /// `B` (rad/s² per rad).
+    #[inline]
+    pub fn b(&self) -> &Effectiveness {
+        &self.b
+    }
+
+    /// `Q` (rad/s²).
+    #[inline]
+    pub fn q(&self) -> &Vec3 {
+        &self.q
+    }
+
+    pub fn n_surfaces(&self) -> usize {
+        self.n_surfaces
+    }
+
+    /// `A(x) x + B u + Q` (rad/s²).
+    #[inline]
+    pub fn rhs(&self, x: &Vec3, u: &SurfaceVec) -> Vec3 {
+        self.a(x) * x + self.b * u + self.q
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+        #[test]
+        fn damping_plus_gyroscopic_is_a_x(
+            p in -5.0f64..5.0, q in -5.0f64..5.0, r in -5.0f64..5.0,
+        ) {
+            let model = ControlModel::from_airframe(&Airframe::cao2019());
+            let x = Vec3::new(p, q, r);
+            let split = model.damping_term(&x) + model.gyroscopic_term(&x);
+            prop_assert!((split - model.a(&x) * x).norm() <= 1e-12 * (1.0 + split.norm()));
+        }
+    }
+
+    #[test]
+    fn b_has_full_row_rank() {
+        let m = ControlModel::from_airframe(&Airframe::cao2019());
+        let bbt = m.b() * m.b().transpose();
+        assert!(bbt.determinant().abs() > 1e-3);
+    }
+}
