@@ -16,6 +16,7 @@
 pub mod actuator;
 pub mod airframe;
 pub mod allocate;
+pub mod build;
 pub mod control;
 pub mod diagnose;
 pub mod estimate;
