@@ -49,6 +49,8 @@ pub const PARAMS: &[ParamSpec] = &[
     p!("companion.reference_scale", "-", 0, 1, "scale on the scripted seed-000 §5 attitude profile (1 = the paper's)"),
     p!("companion.reference_from_boot", "bool", 0, 1, "scripted reference time counts from the autopilot's boot (true) or from engagement (false)"),
     p!("companion.engage", "bool", 0, 1, "rates/attitude: after 0.5 s of setpoints, ask the autopilot for OFFBOARD (PX4 main mode 6, mavftc SITL mode 1); never for ArduPilot"),
+    p!("companion.estimator", "-", 0, 1, "fault estimator on the surface model: \"rbf\" (seed 000's RBF adaptive observer) or \"highgain\" (seed 001's high-gain observer)"),
+    p!("companion.diagnoser", "-", 0, 1, "diagnoser: \"seed000\" (structured residual on the estimator's f̂, isolation, gyro monitor) or \"px4_rule\" (PX4's attitude-error rule)"),
     p!("companion.hold_gain_1_s", "1/s", 0.1, 20, "hold reference: body-rate reference = gain × attitude error"),
     p!("ftc.allocator", "-", 0, 1, "\"pinv\" (B⁺ then clip), \"redistributed\" (clip and re-allocate the rest), \"prioritised\" (redistributed; roll/pitch before yaw when unattainable)"),
 ];
@@ -84,6 +86,8 @@ pub struct CompanionParams {
     pub hold_gain_1_s: f64,
     pub reference_from_boot: bool,
     pub engage: bool,
+    pub estimator: mavftc_core::build::EstimatorKind,
+    pub diagnoser: mavftc_core::build::DiagnoserKind,
 }
 
 impl Default for CompanionParams {
@@ -106,6 +110,8 @@ impl Default for CompanionParams {
             hold_gain_1_s: 2.0,
             reference_from_boot: false,
             engage: false,
+            estimator: mavftc_core::build::EstimatorKind::Rbf,
+            diagnoser: mavftc_core::build::DiagnoserKind::Seed000,
         }
     }
 }
