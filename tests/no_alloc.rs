@@ -18,9 +18,17 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 struct Counting;
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    /// Only allocations made by the thread running the steps are counted: the test harness's
+    /// own threads allocate at times of their own (seen with RUST_BACKTRACE=1).
+    static COUNTED: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        if COUNTED.with(|c| c.get()) {
+            ALLOCS.fetch_add(1, Ordering::Relaxed);
+        }
         unsafe { System.alloc(l) }
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
@@ -33,6 +41,7 @@ static A: Counting = Counting;
 
 #[test]
 fn step_does_not_allocate() {
+    COUNTED.with(|c| c.set(true));
     let af = Airframe::cao2019();
     let cfg = Config::default();
     let model = ControlModel::from_airframe(&af);
@@ -74,6 +83,7 @@ fn step_does_not_allocate() {
         step(k);
     }
     let before = ALLOCS.load(Ordering::Relaxed);
+    assert!(before > 0, "the counter must see the set-up's allocations on this thread");
     for k in 10..5000 {
         step(k);
     }
