@@ -104,6 +104,14 @@ fn invalid(field: &'static str, reason: impl Into<String>) -> FaultError {
     }
 }
 
+fn finite(field: &'static str, v: f64) -> Result<(), FaultError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(invalid(field, format!("must be finite, got {v}")))
+    }
+}
+
 impl FaultSpec {
     /// Check against the airframe: `n_surfaces` and the per-surface limits (rad); `now_s` is
     /// the current simulation time (onsets in the past are refused).
@@ -121,13 +129,6 @@ impl FaultSpec {
             ));
         }
         self.profile.validate().map_err(|r| invalid("profile", r))?;
-        let finite = |field: &'static str, v: f64| {
-            if v.is_finite() {
-                Ok(())
-            } else {
-                Err(invalid(field, format!("must be finite, got {v}")))
-            }
-        };
         match self.fault {
             Fault::Surface { index, fault } => {
                 let Some(&lim) = limits_rad.get(index) else {
@@ -139,35 +140,7 @@ impl FaultSpec {
                         ),
                     ));
                 };
-                match fault {
-                    SurfaceFault::Stuck { angle_rad: Some(a) } => {
-                        finite("angle_rad", a)?;
-                        if a.abs() > lim + 1e-12 {
-                            return Err(invalid(
-                                "angle_rad",
-                                format!("{a} rad is beyond the surface limit ±{lim} rad"),
-                            ));
-                        }
-                    }
-                    SurfaceFault::LossOfEffectiveness { eta } => {
-                        if !(eta.is_finite() && (0.0..=1.0).contains(&eta)) {
-                            return Err(invalid(
-                                "eta",
-                                format!("effectiveness must be in [0, 1], got {eta}"),
-                            ));
-                        }
-                    }
-                    SurfaceFault::Bias { bias_rad } => {
-                        finite("bias_rad", bias_rad)?;
-                        if bias_rad.abs() > lim {
-                            return Err(invalid(
-                                "bias_rad",
-                                format!("{bias_rad} rad exceeds the surface limit ±{lim} rad"),
-                            ));
-                        }
-                    }
-                    _ => {}
-                }
+                validate_surface_fault(&fault, lim)
             }
             Fault::Gyro { axis, fault } => {
                 if axis > 2 {
@@ -176,20 +149,7 @@ impl FaultSpec {
                         format!("gyro axis must be 0 (p), 1 (q) or 2 (r), got {axis}"),
                     ));
                 }
-                match fault {
-                    GyroFault::Bias { bias_rad_s } => finite("bias_rad_s", bias_rad_s)?,
-                    GyroFault::Drift { rate_rad_s2 } => finite("rate_rad_s2", rate_rad_s2)?,
-                    GyroFault::Scale { factor } => finite("factor", factor)?,
-                    GyroFault::Noise { std_rad_s } => {
-                        if !(std_rad_s.is_finite() && std_rad_s >= 0.0) {
-                            return Err(invalid(
-                                "std_rad_s",
-                                format!("must be finite and >= 0, got {std_rad_s}"),
-                            ));
-                        }
-                    }
-                    GyroFault::Stuck => {}
-                }
+                validate_gyro_fault(&fault)
             }
             Fault::Additive {
                 fault: AdditiveFault::Constant { f_rad_s2 },
@@ -197,12 +157,66 @@ impl FaultSpec {
                 for v in f_rad_s2 {
                     finite("f_rad_s2", v)?;
                 }
+                Ok(())
             }
             Fault::Additive {
                 fault: AdditiveFault::Cao2019,
-            } => {}
+            } => Ok(()),
         }
-        Ok(())
+    }
+}
+
+/// A surface fault's values against the surface's position limit `lim` (rad): a stuck angle
+/// and a bias within ±lim, an effectiveness in [0, 1].
+fn validate_surface_fault(fault: &SurfaceFault, lim: f64) -> Result<(), FaultError> {
+    match *fault {
+        SurfaceFault::Stuck { angle_rad: Some(a) } => {
+            finite("angle_rad", a)?;
+            if a.abs() > lim + 1e-12 {
+                return Err(invalid(
+                    "angle_rad",
+                    format!("{a} rad is beyond the surface limit ±{lim} rad"),
+                ));
+            }
+        }
+        SurfaceFault::LossOfEffectiveness { eta } => {
+            if !(eta.is_finite() && (0.0..=1.0).contains(&eta)) {
+                return Err(invalid(
+                    "eta",
+                    format!("effectiveness must be in [0, 1], got {eta}"),
+                ));
+            }
+        }
+        SurfaceFault::Bias { bias_rad } => {
+            finite("bias_rad", bias_rad)?;
+            if bias_rad.abs() > lim {
+                return Err(invalid(
+                    "bias_rad",
+                    format!("{bias_rad} rad exceeds the surface limit ±{lim} rad"),
+                ));
+            }
+        }
+        _ => {}
+    }
+    Ok(())
+}
+
+/// A gyro fault's values: finite, and a noise level ≥ 0.
+fn validate_gyro_fault(fault: &GyroFault) -> Result<(), FaultError> {
+    match *fault {
+        GyroFault::Bias { bias_rad_s } => finite("bias_rad_s", bias_rad_s),
+        GyroFault::Drift { rate_rad_s2 } => finite("rate_rad_s2", rate_rad_s2),
+        GyroFault::Scale { factor } => finite("factor", factor),
+        GyroFault::Noise { std_rad_s } => {
+            if !(std_rad_s.is_finite() && std_rad_s >= 0.0) {
+                return Err(invalid(
+                    "std_rad_s",
+                    format!("must be finite and >= 0, got {std_rad_s}"),
+                ));
+            }
+            Ok(())
+        }
+        GyroFault::Stuck => Ok(()),
     }
 }
 

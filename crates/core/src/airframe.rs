@@ -226,63 +226,18 @@ impl Airframe {
     }
 
     fn validate(&self, path: &Path) -> Result<(), AirframeError> {
-        let bad = |key: &str, reason: &str| AirframeError::Invalid {
-            path: path.to_path_buf(),
-            key: key.to_string(),
-            reason: reason.to_string(),
-        };
-        let finite = |key: &str, v: f64| {
-            if v.is_finite() {
-                Ok(())
-            } else {
-                Err(bad(key, &format!("must be finite, got {v}")))
-            }
-        };
-        let positive = |key: &str, v: f64| {
-            finite(key, v)?;
-            if v > 0.0 {
-                Ok(())
-            } else {
-                Err(bad(key, &format!("must be > 0, got {v}")))
-            }
-        };
-        let m = &self.mass;
-        positive("mass.mass_kg", m.mass_kg)?;
-        positive("mass.ixx_kg_m2", m.ixx_kg_m2)?;
-        positive("mass.iyy_kg_m2", m.iyy_kg_m2)?;
-        positive("mass.izz_kg_m2", m.izz_kg_m2)?;
-        finite("mass.ixz_kg_m2", m.ixz_kg_m2)?;
-        let det_xz = m.ixx_kg_m2 * m.izz_kg_m2 - m.ixz_kg_m2 * m.ixz_kg_m2;
-        if det_xz <= 1e-9 * m.ixx_kg_m2 * m.izz_kg_m2 {
-            return Err(bad(
-                "mass.ixz_kg_m2",
-                &format!(
-                    "inertia matrix is not positive definite / invertible: ixx*izz - ixz^2 = {det_xz}"
-                ),
-            ));
-        }
-        positive("geometry.wing_span_m", self.geometry.wing_span_m)?;
-        positive("geometry.mean_chord_m", self.geometry.mean_chord_m)?;
-        positive("geometry.wing_area_m2", self.geometry.wing_area_m2)?;
-        positive("flight.air_density_kg_m3", self.flight.air_density_kg_m3)?;
-        positive("flight.airspeed_m_s", self.flight.airspeed_m_s)?;
-        finite("flight.alpha_rad", self.flight.alpha_rad)?;
-        finite("flight.beta_rad", self.flight.beta_rad)?;
-        let a = &self.aero;
-        for (k, v) in [
-            ("aero.cl_beta", a.cl_beta),
-            ("aero.cl_p", a.cl_p),
-            ("aero.cl_r", a.cl_r),
-            ("aero.cm_0", a.cm_0),
-            ("aero.cm_alpha", a.cm_alpha),
-            ("aero.cm_q", a.cm_q),
-            ("aero.cn_beta", a.cn_beta),
-            ("aero.cn_r", a.cn_r),
-        ] {
-            finite(k, v)?;
-        }
+        let check = Check { path };
+        check.mass(&self.mass)?;
+        check.positive("geometry.wing_span_m", self.geometry.wing_span_m)?;
+        check.positive("geometry.mean_chord_m", self.geometry.mean_chord_m)?;
+        check.positive("geometry.wing_area_m2", self.geometry.wing_area_m2)?;
+        check.positive("flight.air_density_kg_m3", self.flight.air_density_kg_m3)?;
+        check.positive("flight.airspeed_m_s", self.flight.airspeed_m_s)?;
+        check.finite("flight.alpha_rad", self.flight.alpha_rad)?;
+        check.finite("flight.beta_rad", self.flight.beta_rad)?;
+        check.aero(&self.aero)?;
         if self.surfaces.is_empty() || self.surfaces.len() > MAX_SURFACES {
-            return Err(bad(
+            return Err(check.bad(
                 "surface",
                 &format!(
                     "between 1 and {MAX_SURFACES} surfaces required, got {}",
@@ -294,41 +249,122 @@ impl Airframe {
         for (i, s) in self.surfaces.iter().enumerate() {
             let k = |f: &str| format!("surface[{i}] ({}).{f}", s.name);
             if s.name.is_empty() {
-                return Err(bad(&k("name"), "must not be empty"));
+                return Err(check.bad(&k("name"), "must not be empty"));
             }
             if self.surfaces[..i].iter().any(|o| o.name == s.name) {
-                return Err(bad(&k("name"), "duplicate surface name"));
+                return Err(check.bad(&k("name"), "duplicate surface name"));
             }
-            finite(&k("cl_per_rad"), s.cl_per_rad)?;
-            finite(&k("cm_per_rad"), s.cm_per_rad)?;
-            finite(&k("cn_per_rad"), s.cn_per_rad)?;
-            positive(&k("limit_rad"), s.limit_rad)?;
-            positive(&k("rate_limit_rad_s"), s.rate_limit_rad_s)?;
-            finite(&k("lag_s"), s.lag_s)?;
-            if s.lag_s < 0.0 {
-                return Err(bad(&k("lag_s"), "must be >= 0"));
-            }
+            check.surface(s, &k)?;
             let c = &s.servo;
-            if c.channel == 0 || c.channel > 32 {
-                return Err(bad(&k("servo.channel"), "must be 1..=32"));
-            }
             if channels[c.channel as usize] {
-                return Err(bad(&k("servo.channel"), "channel used by another surface"));
+                return Err(check.bad(&k("servo.channel"), "channel used by another surface"));
             }
             channels[c.channel as usize] = true;
-            for (f, v) in [
-                ("servo.min_us", c.min_us),
-                ("servo.trim_us", c.trim_us),
-                ("servo.max_us", c.max_us),
-            ] {
-                finite(&k(f), v)?;
-            }
-            if !(c.min_us < c.trim_us && c.trim_us < c.max_us) {
-                return Err(bad(&k("servo"), "need min_us < trim_us < max_us"));
-            }
-            positive(&k("servo.max_deflection_rad"), c.max_deflection_rad)?;
+            check.servo(c, &k)?;
         }
         Ok(())
+    }
+}
+
+/// The checks of [`Airframe::validate`]: each refusal names the key and the file.
+struct Check<'a> {
+    path: &'a Path,
+}
+
+impl Check<'_> {
+    fn bad(&self, key: &str, reason: &str) -> AirframeError {
+        AirframeError::Invalid {
+            path: self.path.to_path_buf(),
+            key: key.to_string(),
+            reason: reason.to_string(),
+        }
+    }
+
+    fn finite(&self, key: &str, v: f64) -> Result<(), AirframeError> {
+        if v.is_finite() {
+            Ok(())
+        } else {
+            Err(self.bad(key, &format!("must be finite, got {v}")))
+        }
+    }
+
+    fn positive(&self, key: &str, v: f64) -> Result<(), AirframeError> {
+        self.finite(key, v)?;
+        if v > 0.0 {
+            Ok(())
+        } else {
+            Err(self.bad(key, &format!("must be > 0, got {v}")))
+        }
+    }
+
+    /// Positive moments of inertia, and an invertible (positive definite) xz block.
+    fn mass(&self, m: &Mass) -> Result<(), AirframeError> {
+        self.positive("mass.mass_kg", m.mass_kg)?;
+        self.positive("mass.ixx_kg_m2", m.ixx_kg_m2)?;
+        self.positive("mass.iyy_kg_m2", m.iyy_kg_m2)?;
+        self.positive("mass.izz_kg_m2", m.izz_kg_m2)?;
+        self.finite("mass.ixz_kg_m2", m.ixz_kg_m2)?;
+        let det_xz = m.ixx_kg_m2 * m.izz_kg_m2 - m.ixz_kg_m2 * m.ixz_kg_m2;
+        if det_xz <= 1e-9 * m.ixx_kg_m2 * m.izz_kg_m2 {
+            return Err(self.bad(
+                "mass.ixz_kg_m2",
+                &format!(
+                    "inertia matrix is not positive definite / invertible: ixx*izz - ixz^2 = {det_xz}"
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Finite stability derivatives.
+    fn aero(&self, a: &Aero) -> Result<(), AirframeError> {
+        for (k, v) in [
+            ("aero.cl_beta", a.cl_beta),
+            ("aero.cl_p", a.cl_p),
+            ("aero.cl_r", a.cl_r),
+            ("aero.cm_0", a.cm_0),
+            ("aero.cm_alpha", a.cm_alpha),
+            ("aero.cm_q", a.cm_q),
+            ("aero.cn_beta", a.cn_beta),
+            ("aero.cn_r", a.cn_r),
+        ] {
+            self.finite(k, v)?;
+        }
+        Ok(())
+    }
+
+    /// One surface's moment coefficients, actuator limits and servo channel (1..=32); `k`
+    /// names a field of this surface.
+    fn surface(&self, s: &Surface, k: &dyn Fn(&str) -> String) -> Result<(), AirframeError> {
+        self.finite(&k("cl_per_rad"), s.cl_per_rad)?;
+        self.finite(&k("cm_per_rad"), s.cm_per_rad)?;
+        self.finite(&k("cn_per_rad"), s.cn_per_rad)?;
+        self.positive(&k("limit_rad"), s.limit_rad)?;
+        self.positive(&k("rate_limit_rad_s"), s.rate_limit_rad_s)?;
+        self.finite(&k("lag_s"), s.lag_s)?;
+        if s.lag_s < 0.0 {
+            return Err(self.bad(&k("lag_s"), "must be >= 0"));
+        }
+        let c = &s.servo;
+        if c.channel == 0 || c.channel > 32 {
+            return Err(self.bad(&k("servo.channel"), "must be 1..=32"));
+        }
+        Ok(())
+    }
+
+    /// Finite, ordered pulse widths and a positive full deflection.
+    fn servo(&self, c: &ServoCalibration, k: &dyn Fn(&str) -> String) -> Result<(), AirframeError> {
+        for (f, v) in [
+            ("servo.min_us", c.min_us),
+            ("servo.trim_us", c.trim_us),
+            ("servo.max_us", c.max_us),
+        ] {
+            self.finite(&k(f), v)?;
+        }
+        if !(c.min_us < c.trim_us && c.trim_us < c.max_us) {
+            return Err(self.bad(&k("servo"), "need min_us < trim_us < max_us"));
+        }
+        self.positive(&k("servo.max_deflection_rad"), c.max_deflection_rad)
     }
 }
 

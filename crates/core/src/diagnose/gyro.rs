@@ -20,6 +20,7 @@
 //! detector**: a gyro bias b enters the observer as an actuator-like fault ≈ −A(y) b and is
 //! reported as such.
 
+use super::debounce::release_after;
 use super::params::{DiagnosisParams, TIME_EPS_S};
 use crate::kinematics::{body_rates_from_euler, wrap_pi};
 use crate::Vec3;
@@ -154,13 +155,9 @@ impl GyroMonitor {
                 }
             }
             Some(i) => {
-                if self.d_lp[i].abs() < self.exit_ratio * self.thr_rad_s {
-                    self.below_s += dt_s;
-                    if self.below_s >= self.clear_s - TIME_EPS_S {
-                        self.detected = None;
-                    }
-                } else {
-                    self.below_s = 0.0;
+                let low = self.d_lp[i].abs() < self.exit_ratio * self.thr_rad_s;
+                if release_after(&mut self.below_s, low, self.clear_s, dt_s) {
+                    self.detected = None;
                 }
                 let w = (-dt_s / self.window_s).exp();
                 self.t_since_s += dt_s;

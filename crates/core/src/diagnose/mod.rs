@@ -13,6 +13,7 @@
 use crate::estimate::Estimate;
 use crate::{SurfaceVec, Vec3, MAX_SURFACES};
 
+pub mod debounce;
 pub mod gyro;
 pub mod indicator;
 pub mod isolate;

@@ -29,6 +29,7 @@
 //! A second, independent test uses seed 000's ball: ‖e_m‖ > ball_factor · κσ + ball_noise
 //! (the noise term because κσ bounds the disturbance's share of e_m, not the gyro noise).
 
+use super::debounce::{held_for, release_after};
 use super::params::{DiagnosisParams, TIME_EPS_S};
 use crate::{Mat3, Vec3};
 
@@ -63,22 +64,21 @@ pub fn box_distance(f: &Vec3, g: &Vec3, h: &Vec3, ra: f64, rb: f64) -> f64 {
             return dist(a, c);
         }
     }
+    // On an edge one coefficient is at its bound; the other is the clamped least-squares
+    // value given it (`proj` = f·its vector, `sq` = its vector's square, `r` = its bound).
+    let other = |fixed: f64, proj: f64, sq: f64, r: f64| {
+        if sq > 0.0 {
+            ((proj - fixed * gh) / sq).clamp(-r, r)
+        } else {
+            0.0
+        }
+    };
     let mut best = f64::INFINITY;
     for a in [-ra, ra] {
-        let c = if hh > 0.0 {
-            ((fh - a * gh) / hh).clamp(-rb, rb)
-        } else {
-            0.0
-        };
-        best = best.min(dist(a, c));
+        best = best.min(dist(a, other(a, fh, hh, rb)));
     }
     for c in [-rb, rb] {
-        let a = if gg > 0.0 {
-            ((fg - c * gh) / gg).clamp(-ra, ra)
-        } else {
-            0.0
-        };
-        best = best.min(dist(a, c));
+        best = best.min(dist(other(c, fg, gg, ra), c));
     }
     best
 }
@@ -231,32 +231,25 @@ impl ResidualDetector {
         let ball_ratio = e_m.norm() / self.ball_rad_s;
         let ratio = (res / self.floor_rad_s2).max(ball_ratio);
         let above = ratio > 1.0;
-        if above {
-            self.above_s += dt_s;
-        } else {
-            self.above_s = 0.0;
-        }
+        self.above_s = held_for(self.above_s, above, dt_s);
         // A strong excursion (the structured residual far above its floor) has its own,
         // shorter debounce; the ball test keeps the normal one.
-        if res > self.strong_ratio * self.floor_rad_s2 {
-            self.strong_s += dt_s;
-        } else {
-            self.strong_s = 0.0;
-        }
+        let strong = res > self.strong_ratio * self.floor_rad_s2;
+        self.strong_s = held_for(self.strong_s, strong, dt_s);
         let held = self.above_s >= self.hold_s - TIME_EPS_S
             || self.strong_s >= self.strong_hold_s - TIME_EPS_S;
         if !self.detected && above && held {
             self.detected = true;
             self.below_s = 0.0;
-        } else if self.detected {
-            if ratio < self.exit_ratio {
-                self.below_s += dt_s;
-                if self.below_s >= self.clear_s - TIME_EPS_S {
-                    self.detected = false;
-                }
-            } else {
-                self.below_s = 0.0;
-            }
+        } else if self.detected
+            && release_after(
+                &mut self.below_s,
+                ratio < self.exit_ratio,
+                self.clear_s,
+                dt_s,
+            )
+        {
+            self.detected = false;
         }
         ResidualOut {
             residual_rad_s2: res,

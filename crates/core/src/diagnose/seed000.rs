@@ -26,12 +26,14 @@
 //! Flags: ACTUATOR | STUCK/HARDOVER/FLOAT/LOSS_OF_EFFECTIVENESS for an isolated surface,
 //! ADDITIVE for an unattributed moment fault, GYRO | GYRO_BIAS/GYRO_DRIFT for a gyro axis.
 
-use super::gyro::GyroMonitor;
+use super::debounce::{held_for, release_after};
+use super::gyro::{GyroMonitor, GyroOut};
 use super::indicator::FaultIndicator;
 use super::isolate::Isolator;
 use super::params::{DetectorKind, DiagnosisParams, DiagnosisParamsError, TIME_EPS_S};
 use super::residual::{ball_radius, ModelTerms, ResidualDetector};
 use super::{flags, Diagnoser, Diagnosis, DiagnosisInput, Element, FaultClass};
+use crate::estimate::Estimate;
 use crate::model::ControlModel;
 use crate::params::RbfParams;
 use crate::{SurfaceVec, Vec3, MAX_SURFACES};
@@ -106,22 +108,130 @@ impl Seed000Diagnoser {
     fn indicator_step(&mut self, d: f64, dt_s: f64) -> (bool, bool) {
         let p = &self.params;
         let above = d > p.indicator_beta;
-        self.ind_above_s = if above { self.ind_above_s + dt_s } else { 0.0 };
+        self.ind_above_s = held_for(self.ind_above_s, above, dt_s);
         if !self.ind_detected && above && self.ind_above_s >= p.hold_s - TIME_EPS_S {
             self.ind_detected = true;
             self.ind_below_s = 0.0;
         } else if self.ind_detected {
-            if d < p.exit_ratio * p.indicator_beta {
-                self.ind_below_s += dt_s;
-                if self.ind_below_s >= p.clear_s - TIME_EPS_S {
-                    self.ind_detected = false;
-                }
-            } else {
-                self.ind_below_s = 0.0;
+            let low = d < p.exit_ratio * p.indicator_beta;
+            if release_after(&mut self.ind_below_s, low, p.clear_s, dt_s) {
+                self.ind_detected = false;
             }
         }
         (above, self.ind_detected)
     }
+
+    /// Low-pass f̂ and the model terms (time constant `filter_tau_s`); the first sample after a
+    /// reset primes the filters and the baseline.
+    fn follow_signals(&mut self, fault_rad_s2: &Vec3, terms: ModelTerms, dt_s: f64) {
+        if !self.primed {
+            self.f_lp = *fault_rad_s2;
+            self.terms_lp = terms;
+            self.baseline = self.f_lp;
+            self.primed = true;
+        } else {
+            let a = if self.params.filter_tau_s > 0.0 {
+                1.0 - (-dt_s / self.params.filter_tau_s).exp()
+            } else {
+                1.0
+            };
+            self.f_lp += (fault_rad_s2 - self.f_lp) * a;
+            self.terms_lp.follow(&terms, a);
+        }
+    }
+
+    /// The detector in force: (above its threshold this step, debounced detection, the
+    /// statistic, its threshold). Both detectors are stepped, whichever is in force.
+    fn detect(&mut self, est: &Estimate, dt_s: f64) -> (bool, bool, f64, f64) {
+        let r = self
+            .residual
+            .step(&self.f_lp, &self.terms_lp, &est.residual_rad_s, dt_s);
+        let d_ind = self.indicator.push(&est.fault_rad_s2).max();
+        match self.params.detector {
+            DetectorKind::Residual => (r.above, r.detected, r.f_norm_rad_s2, r.threshold_rad_s2),
+            DetectorKind::Indicator => {
+                let (a, d) = self.indicator_step(d_ind, dt_s);
+                (a, d, d_ind, self.params.indicator_beta)
+            }
+        }
+    }
+
+    /// The isolation window follows the excursion (`excursion`: above or detected): it
+    /// restarts when one begins and is fed `f̂_lp − baseline` and δ_cmd (rad) for its first
+    /// `isolation_settle_s`; outside an excursion the baseline follows f̂_lp slowly.
+    fn track_excursion(&mut self, excursion: bool, u: &SurfaceVec, dt_s: f64) {
+        if excursion && !self.in_excursion {
+            self.in_excursion = true;
+            self.excursion_s = 0.0;
+            self.isolator.reset();
+        } else if !excursion && self.in_excursion {
+            self.in_excursion = false;
+        }
+        if self.in_excursion {
+            // Samples until the excursion has lasted `isolation_settle_s`; then the verdict holds.
+            if self.excursion_s < self.params.isolation_settle_s - TIME_EPS_S {
+                self.isolator.push(&(self.f_lp - self.baseline), u, dt_s);
+            }
+            self.excursion_s += dt_s;
+        } else {
+            // Baseline: what f̂ was before the excursion. A slow follower of f̂_lp, so that the
+            // rise of the fault just before the threshold crossing is not in it.
+            let a = 1.0 - (-dt_s / BASELINE_TAU_S).exp();
+            self.baseline += (self.f_lp - self.baseline) * a;
+        }
+    }
+
+    /// A detection attributed to the isolator's surface verdict, or, without one (or while a
+    /// gyro excursion is pending), to an unknown element as an additive fault.
+    fn attribute(&self, out: &mut Diagnosis, gyro_pending: bool) {
+        match self.isolator.verdict().filter(|_| !gyro_pending) {
+            Some(v) => {
+                out.element = Some(Element::Surface(v.surface));
+                out.class = Some(v.class);
+                out.flags = surface_flags(v.class);
+                match v.class {
+                    FaultClass::LossOfEffectiveness => {
+                        out.magnitude = v.magnitude;
+                        out.effectiveness[v.surface] = v.magnitude.clamp(0.0, 1.0);
+                    }
+                    FaultClass::Float => {
+                        out.magnitude = 0.0;
+                        out.effectiveness[v.surface] = 0.0;
+                        out.stuck_rad[v.surface] = 0.0;
+                    }
+                    _ => {
+                        out.magnitude = v.magnitude;
+                        out.effectiveness[v.surface] = 0.0;
+                        out.stuck_rad[v.surface] = v.magnitude;
+                    }
+                }
+            }
+            None => {
+                out.element = Some(Element::Unknown);
+                out.class = Some(FaultClass::Additive);
+                out.flags = flags::ADDITIVE;
+                out.magnitude = (self.f_lp - self.baseline).norm();
+            }
+        }
+    }
+}
+
+/// A gyro detection on `g.axis` (axis 0 if none): bias or drift, with its magnitude.
+fn gyro_fault(mut out: Diagnosis, g: &GyroOut) -> Diagnosis {
+    let axis = g.axis.unwrap_or(0);
+    out.detected = true;
+    out.element = Some(Element::Gyro(axis));
+    out.gyro_bias_rad_s[axis] = g.bias_rad_s;
+    if g.is_drift {
+        out.class = Some(FaultClass::GyroDrift);
+        out.magnitude = g.drift_rad_s2;
+        out.flags = flags::GYRO | flags::GYRO_DRIFT;
+    } else {
+        out.class = Some(FaultClass::GyroBias);
+        out.magnitude = g.bias_rad_s;
+        out.flags = flags::GYRO | flags::GYRO_BIAS;
+    }
+    out
 }
 
 fn surface_flags(class: FaultClass) -> u32 {
@@ -158,57 +268,15 @@ impl Diagnoser for Seed000Diagnoser {
         let y = input.gyro_rad_s;
         let u: SurfaceVec = input.surfaces_rad;
         let terms = ModelTerms::of(&self.model, &y, &u);
-        if !self.primed {
-            self.f_lp = est.fault_rad_s2;
-            self.terms_lp = terms;
-            self.baseline = self.f_lp;
-            self.primed = true;
-        } else {
-            let a = if self.params.filter_tau_s > 0.0 {
-                1.0 - (-dt_s / self.params.filter_tau_s).exp()
-            } else {
-                1.0
-            };
-            self.f_lp += (est.fault_rad_s2 - self.f_lp) * a;
-            self.terms_lp.follow(&terms, a);
-        }
+        self.follow_signals(&est.fault_rad_s2, terms, dt_s);
         self.since_reset_s += dt_s;
         if self.since_reset_s < self.params.arm_s - TIME_EPS_S {
             // Not armed: follow the signals, decide nothing.
             self.baseline = self.f_lp;
             return Diagnosis::default();
         }
-        let r = self
-            .residual
-            .step(&self.f_lp, &self.terms_lp, &est.residual_rad_s, dt_s);
-        let d_ind = self.indicator.push(&est.fault_rad_s2).max();
-        let (above, detected, residual_norm, threshold) = match self.params.detector {
-            DetectorKind::Residual => (r.above, r.detected, r.f_norm_rad_s2, r.threshold_rad_s2),
-            DetectorKind::Indicator => {
-                let (a, d) = self.indicator_step(d_ind, dt_s);
-                (a, d, d_ind, self.params.indicator_beta)
-            }
-        };
-        // Isolation window follows the excursion.
-        if (above || detected) && !self.in_excursion {
-            self.in_excursion = true;
-            self.excursion_s = 0.0;
-            self.isolator.reset();
-        } else if !(above || detected) && self.in_excursion {
-            self.in_excursion = false;
-        }
-        if self.in_excursion {
-            // Samples until the excursion has lasted `isolation_settle_s`; then the verdict holds.
-            if self.excursion_s < self.params.isolation_settle_s - TIME_EPS_S {
-                self.isolator.push(&(self.f_lp - self.baseline), &u, dt_s);
-            }
-            self.excursion_s += dt_s;
-        } else {
-            // Baseline: what f̂ was before the excursion. A slow follower of f̂_lp, so that the
-            // rise of the fault just before the threshold crossing is not in it.
-            let a = 1.0 - (-dt_s / BASELINE_TAU_S).exp();
-            self.baseline += (self.f_lp - self.baseline) * a;
-        }
+        let (above, detected, residual_norm, threshold) = self.detect(est, dt_s);
+        self.track_excursion(above || detected, &u, dt_s);
         let g = input.attitude_rad.map(|e| self.gyro.step(&y, &e, dt_s));
 
         let mut out = Diagnosis {
@@ -217,54 +285,13 @@ impl Diagnoser for Seed000Diagnoser {
             ..Diagnosis::default()
         };
         if let Some(g) = g.filter(|g| g.detected) {
-            let axis = g.axis.unwrap_or(0);
-            out.detected = true;
-            out.element = Some(Element::Gyro(axis));
-            out.gyro_bias_rad_s[axis] = g.bias_rad_s;
-            if g.is_drift {
-                out.class = Some(FaultClass::GyroDrift);
-                out.magnitude = g.drift_rad_s2;
-                out.flags = flags::GYRO | flags::GYRO_DRIFT;
-            } else {
-                out.class = Some(FaultClass::GyroBias);
-                out.magnitude = g.bias_rad_s;
-                out.flags = flags::GYRO | flags::GYRO_BIAS;
-            }
-            return out;
+            return gyro_fault(out, &g);
         }
         if detected {
             out.detected = true;
             // A gyro excursion under way: wait for the gyro verdict rather than blame a surface.
             let gyro_pending = g.is_some_and(|g| g.above.is_some());
-            match self.isolator.verdict().filter(|_| !gyro_pending) {
-                Some(v) => {
-                    out.element = Some(Element::Surface(v.surface));
-                    out.class = Some(v.class);
-                    out.flags = surface_flags(v.class);
-                    match v.class {
-                        FaultClass::LossOfEffectiveness => {
-                            out.magnitude = v.magnitude;
-                            out.effectiveness[v.surface] = v.magnitude.clamp(0.0, 1.0);
-                        }
-                        FaultClass::Float => {
-                            out.magnitude = 0.0;
-                            out.effectiveness[v.surface] = 0.0;
-                            out.stuck_rad[v.surface] = 0.0;
-                        }
-                        _ => {
-                            out.magnitude = v.magnitude;
-                            out.effectiveness[v.surface] = 0.0;
-                            out.stuck_rad[v.surface] = v.magnitude;
-                        }
-                    }
-                }
-                None => {
-                    out.element = Some(Element::Unknown);
-                    out.class = Some(FaultClass::Additive);
-                    out.flags = flags::ADDITIVE;
-                    out.magnitude = (self.f_lp - self.baseline).norm();
-                }
-            }
+            self.attribute(&mut out, gyro_pending);
         }
         debug_assert!(out.effectiveness.len() == MAX_SURFACES);
         out

@@ -20,6 +20,7 @@
 //! entered it, and each condition must hold for its hold time. State values match the
 //! dialect's `FTC_SUPERVISOR_STATE` (NOMINAL = 0 … DEGRADED = 4).
 
+use super::debounce::held_for;
 use super::params::{DiagnosisParams, TIME_EPS_S};
 use super::{Diagnosis, Element, FaultClass};
 use std::fmt;
@@ -230,7 +231,8 @@ impl Supervisor {
         })
     }
 
-    /// Advance by `dt_s`; `authority_shortfall` = ‖unattained‖ / ‖v‖ (0 when v = 0).
+    /// Advance by `dt_s`; `authority_shortfall` = ‖unattained‖ / ‖v‖ (0 when v = 0; a
+    /// non-finite value counts as 0, a negative one as 0).
     pub fn step(
         &mut self,
         t_s: f64,
@@ -239,133 +241,131 @@ impl Supervisor {
         dt_s: f64,
     ) -> Option<Transition> {
         use SupervisorState::*;
-        let p = self.p;
         let shortfall = if authority_shortfall.is_finite() {
             authority_shortfall.max(0.0)
         } else {
             0.0
         };
         self.in_state_s += dt_s;
-        let above = d.residual_norm > d.threshold;
-        self.clear_s = if d.detected { 0.0 } else { self.clear_s + dt_s };
+        self.clear_s = held_for(self.clear_s, !d.detected, dt_s);
         match self.state {
-            Nominal => {
-                if d.detected {
-                    return self.go(
-                        t_s,
-                        Confirmed,
-                        Reason::Detected {
-                            for_s: 0.0,
-                            element: d.element,
-                            class: d.class,
-                        },
-                        d,
-                    );
-                }
-                if above {
-                    return self.go(
-                        t_s,
-                        Suspect,
-                        Reason::ResidualAbove {
-                            residual: d.residual_norm,
-                            threshold: d.threshold,
-                        },
-                        d,
-                    );
-                }
-            }
-            Suspect => {
-                if d.detected {
-                    let for_s = self.in_state_s;
-                    return self.go(
-                        t_s,
-                        Confirmed,
-                        Reason::Detected {
-                            for_s,
-                            element: d.element,
-                            class: d.class,
-                        },
-                        d,
-                    );
-                }
-                let low = d.residual_norm < p.exit_ratio * d.threshold;
-                self.cond_s = if low { self.cond_s + dt_s } else { 0.0 };
-                // Leave SUSPECT on a lower level than the one that entered it, held.
-                if self.cond_s >= p.hold_s.max(dt_s) - TIME_EPS_S {
-                    let for_s = self.cond_s;
-                    let thr = p.exit_ratio * d.threshold;
-                    return self.go(
-                        t_s,
-                        Nominal,
-                        Reason::ResidualBelow {
-                            residual: d.residual_norm,
-                            threshold: thr,
-                            for_s,
-                        },
-                        d,
-                    );
-                }
-            }
+            Nominal => self.from_nominal(t_s, d),
+            Suspect => self.from_suspect(t_s, d, dt_s),
             Confirmed | Compensating | Degraded => {
-                if self.clear_s >= p.recover_s - TIME_EPS_S {
+                if self.clear_s >= self.p.recover_s - TIME_EPS_S {
                     let for_s = self.clear_s;
                     return self.go(t_s, Nominal, Reason::Recovered { for_s }, d);
                 }
                 if self.state != Degraded {
-                    self.short_s = if shortfall > p.degraded_enter {
-                        self.short_s + dt_s
-                    } else {
-                        0.0
-                    };
-                    if self.short_s >= p.degraded_hold_s - TIME_EPS_S {
-                        let for_s = self.short_s;
-                        return self.go(
-                            t_s,
-                            Degraded,
-                            Reason::AuthorityExceeded {
-                                shortfall,
-                                limit: p.degraded_enter,
-                                for_s,
-                            },
-                            d,
-                        );
-                    }
-                    if self.state == Confirmed
-                        && d.detected
-                        && self.in_state_s >= p.compensate_after_s - TIME_EPS_S
-                        && shortfall <= p.degraded_enter
-                    {
-                        let for_s = self.in_state_s;
-                        return self.go(
-                            t_s,
-                            Compensating,
-                            Reason::Compensating { for_s, shortfall },
-                            d,
-                        );
-                    }
+                    self.from_faulted(t_s, d, shortfall, dt_s)
                 } else {
-                    self.cond_s = if shortfall < p.degraded_exit {
-                        self.cond_s + dt_s
-                    } else {
-                        0.0
-                    };
-                    if self.cond_s >= p.degraded_hold_s - TIME_EPS_S {
-                        let for_s = self.cond_s;
-                        return self.go(
-                            t_s,
-                            Compensating,
-                            Reason::AuthorityRecovered {
-                                shortfall,
-                                limit: p.degraded_exit,
-                                for_s,
-                            },
-                            d,
-                        );
-                    }
+                    self.from_degraded(t_s, d, shortfall, dt_s)
                 }
             }
         }
+    }
+
+    /// NOMINAL: a debounced detection confirms at once; a residual above its threshold is a
+    /// suspicion.
+    fn from_nominal(&mut self, t_s: f64, d: &Diagnosis) -> Option<Transition> {
+        if d.detected {
+            return self.go(t_s, SupervisorState::Confirmed, detected(0.0, d), d);
+        }
+        if d.residual_norm > d.threshold {
+            let reason = Reason::ResidualAbove {
+                residual: d.residual_norm,
+                threshold: d.threshold,
+            };
+            return self.go(t_s, SupervisorState::Suspect, reason, d);
+        }
         None
+    }
+
+    /// SUSPECT: the detection confirms; the residual below `exit_ratio` × threshold for
+    /// `hold_s` (at least one step) falls back to NOMINAL.
+    fn from_suspect(&mut self, t_s: f64, d: &Diagnosis, dt_s: f64) -> Option<Transition> {
+        let p = self.p;
+        if d.detected {
+            let for_s = self.in_state_s;
+            return self.go(t_s, SupervisorState::Confirmed, detected(for_s, d), d);
+        }
+        let low = d.residual_norm < p.exit_ratio * d.threshold;
+        self.cond_s = held_for(self.cond_s, low, dt_s);
+        // Leave SUSPECT on a lower level than the one that entered it, held.
+        if self.cond_s >= p.hold_s.max(dt_s) - TIME_EPS_S {
+            let for_s = self.cond_s;
+            let thr = p.exit_ratio * d.threshold;
+            let reason = Reason::ResidualBelow {
+                residual: d.residual_norm,
+                threshold: thr,
+                for_s,
+            };
+            return self.go(t_s, SupervisorState::Nominal, reason, d);
+        }
+        None
+    }
+
+    /// CONFIRMED or COMPENSATING (not recovered): the shortfall above `degraded_enter` for
+    /// `degraded_hold_s` degrades; in CONFIRMED, a detection that has lasted
+    /// `compensate_after_s` with the shortfall at most `degraded_enter` is compensated.
+    fn from_faulted(
+        &mut self,
+        t_s: f64,
+        d: &Diagnosis,
+        shortfall: f64,
+        dt_s: f64,
+    ) -> Option<Transition> {
+        let p = self.p;
+        self.short_s = held_for(self.short_s, shortfall > p.degraded_enter, dt_s);
+        if self.short_s >= p.degraded_hold_s - TIME_EPS_S {
+            let reason = Reason::AuthorityExceeded {
+                shortfall,
+                limit: p.degraded_enter,
+                for_s: self.short_s,
+            };
+            return self.go(t_s, SupervisorState::Degraded, reason, d);
+        }
+        if self.state == SupervisorState::Confirmed
+            && d.detected
+            && self.in_state_s >= p.compensate_after_s - TIME_EPS_S
+            && shortfall <= p.degraded_enter
+        {
+            let for_s = self.in_state_s;
+            let reason = Reason::Compensating { for_s, shortfall };
+            return self.go(t_s, SupervisorState::Compensating, reason, d);
+        }
+        None
+    }
+
+    /// DEGRADED (not recovered): the shortfall below `degraded_exit` for `degraded_hold_s`
+    /// returns to COMPENSATING.
+    fn from_degraded(
+        &mut self,
+        t_s: f64,
+        d: &Diagnosis,
+        shortfall: f64,
+        dt_s: f64,
+    ) -> Option<Transition> {
+        let p = self.p;
+        self.cond_s = held_for(self.cond_s, shortfall < p.degraded_exit, dt_s);
+        if self.cond_s >= p.degraded_hold_s - TIME_EPS_S {
+            let reason = Reason::AuthorityRecovered {
+                shortfall,
+                limit: p.degraded_exit,
+                for_s: self.cond_s,
+            };
+            return self.go(t_s, SupervisorState::Compensating, reason, d);
+        }
+        None
+    }
+}
+
+/// The reason of a confirmation after `for_s` (s) in the previous state.
+fn detected(for_s: f64, d: &Diagnosis) -> Reason {
+    Reason::Detected {
+        for_s,
+        element: d.element,
+        class: d.class,
     }
 }
 
