@@ -383,13 +383,18 @@ mod tests {
         vec![0.4; 5]
     }
 
+    /// `fault` from `onset_s` (s), as a step.
+    fn step_at(fault: Fault, onset_s: f64) -> FaultSpec {
+        FaultSpec {
+            fault,
+            onset_s,
+            profile: Profile::Step,
+        }
+    }
+
     #[test]
     fn validation_refuses_bad_values() {
-        let mk = |fault| FaultSpec {
-            fault,
-            onset_s: 1.0,
-            profile: Profile::Step,
-        };
+        let mk = |fault| step_at(fault, 1.0);
         let e = mk(Fault::Surface {
             index: 7,
             fault: SurfaceFault::Float,
@@ -435,14 +440,13 @@ mod tests {
     #[test]
     fn stuck_holds_position_at_onset() {
         let mut fs = FaultSet::new();
-        fs.insert(FaultSpec {
-            fault: Fault::Surface {
+        fs.insert(step_at(
+            Fault::Surface {
                 index: 1,
                 fault: SurfaceFault::Stuck { angle_rad: None },
             },
-            onset_s: 1.0,
-            profile: Profile::Step,
-        })
+            1.0,
+        ))
         .unwrap();
         let mut pos = SurfaceVec::zeros();
         pos[1] = 0.2;
@@ -457,14 +461,13 @@ mod tests {
     #[test]
     fn loss_of_effectiveness_scales() {
         let mut fs = FaultSet::new();
-        fs.insert(FaultSpec {
-            fault: Fault::Surface {
+        fs.insert(step_at(
+            Fault::Surface {
                 index: 0,
                 fault: SurfaceFault::LossOfEffectiveness { eta: 0.25 },
             },
-            onset_s: 0.0,
-            profile: Profile::Step,
-        })
+            0.0,
+        ))
         .unwrap();
         let mut pos = SurfaceVec::zeros();
         pos[0] = 0.4;
@@ -474,23 +477,21 @@ mod tests {
     #[test]
     fn two_gyro_faults_at_once() {
         let mut fs = FaultSet::new();
-        fs.insert(FaultSpec {
-            fault: Fault::Gyro {
+        fs.insert(step_at(
+            Fault::Gyro {
                 axis: 0,
                 fault: GyroFault::Bias { bias_rad_s: 0.1 },
             },
-            onset_s: 0.0,
-            profile: Profile::Step,
-        })
+            0.0,
+        ))
         .unwrap();
-        fs.insert(FaultSpec {
-            fault: Fault::Gyro {
+        fs.insert(step_at(
+            Fault::Gyro {
                 axis: 2,
                 fault: GyroFault::Drift { rate_rad_s2: 0.01 },
             },
-            onset_s: 1.0,
-            profile: Profile::Step,
-        })
+            1.0,
+        ))
         .unwrap();
         let mut rng = rand::rngs::StdRng::seed_from_u64(1);
         let mut g = Vec3::new(1.0, 1.0, 1.0);

@@ -390,38 +390,44 @@ mod tests {
         Airframe::from_toml_str(text, p()).unwrap_err().to_string()
     }
 
+    /// The shipped file with `from` replaced by `to` is refused with an error naming every
+    /// one of `needles`.
+    fn assert_refused(from: &str, to: &str, needles: &[&str]) {
+        let e = err_of(&CAO2019_TOML.replace(from, to));
+        assert!(needles.iter().all(|n| e.contains(n)), "{e}");
+    }
+
     #[test]
     fn missing_key_is_named() {
-        let text = CAO2019_TOML.replace("iyy_kg_m2 = 10.9", "");
-        let e = err_of(&text);
-        assert!(e.contains("iyy_kg_m2") && e.contains("test.toml"), "{e}");
+        assert_refused("iyy_kg_m2 = 10.9", "", &["iyy_kg_m2", "test.toml"]);
     }
 
     #[test]
     fn negative_inertia_is_refused() {
-        let e = err_of(&CAO2019_TOML.replace("ixx_kg_m2 = 2.56", "ixx_kg_m2 = -2.56"));
-        assert!(e.contains("mass.ixx_kg_m2") && e.contains("> 0"), "{e}");
+        assert_refused(
+            "ixx_kg_m2 = 2.56",
+            "ixx_kg_m2 = -2.56",
+            &["mass.ixx_kg_m2", "> 0"],
+        );
     }
 
     #[test]
     fn singular_inertia_is_refused() {
-        let e = err_of(&CAO2019_TOML.replace("ixz_kg_m2 = 0.5", "ixz_kg_m2 = 5.3785"));
-        assert!(
-            e.contains("mass.ixz_kg_m2") && e.contains("invertible"),
-            "{e}"
+        assert_refused(
+            "ixz_kg_m2 = 0.5",
+            "ixz_kg_m2 = 5.3785",
+            &["mass.ixz_kg_m2", "invertible"],
         );
     }
 
     #[test]
     fn nan_is_refused() {
-        let e = err_of(&CAO2019_TOML.replace("cm_q = -9.83", "cm_q = nan"));
-        assert!(e.contains("aero.cm_q") && e.contains("finite"), "{e}");
+        assert_refused("cm_q = -9.83", "cm_q = nan", &["aero.cm_q", "finite"]);
     }
 
     #[test]
     fn unknown_key_is_refused() {
-        let e = err_of(&CAO2019_TOML.replace("cm_q = -9.83", "cm_q = -9.83\ncm_qq = 1.0"));
-        assert!(e.contains("cm_qq"), "{e}");
+        assert_refused("cm_q = -9.83", "cm_q = -9.83\ncm_qq = 1.0", &["cm_qq"]);
     }
 
     #[test]

@@ -30,3 +30,23 @@ pub fn release_after(below_s: &mut f64, low: bool, clear_s: f64, dt_s: f64) -> b
         false
     }
 }
+
+/// A debounced decision with hysteresis: `detected` is set (and `below_s` zeroed) when `enter`
+/// (the signal above its level for its hold time); once set, it is released by
+/// [`release_after`] when `low` has held `clear_s`.
+#[inline]
+pub fn latch(
+    detected: &mut bool,
+    below_s: &mut f64,
+    enter: bool,
+    low: bool,
+    clear_s: f64,
+    dt_s: f64,
+) {
+    if !*detected && enter {
+        *detected = true;
+        *below_s = 0.0;
+    } else if *detected && release_after(below_s, low, clear_s, dt_s) {
+        *detected = false;
+    }
+}

@@ -27,10 +27,10 @@
 //!
 //! Model mismatch (the observer's airframe up to ±20 % off in inertia and coefficients) tilts
 //! a surface fault's signature away from its model column, so that the best column may
-//! explain less than `isolation_fit` of it (in the quick suite a rudder fault then went
-//! unisolated in 1 run in 20). A second, lower bar therefore applies to a signature of *fixed
-//! direction*, which is what one surface makes and what a moment rotating through the axes
-//! does not: the best surface is also accepted when it explains at least
+//! explain less than `isolation_fit` of it, and the fault would go unisolated. A second,
+//! lower bar therefore applies to a signature of *fixed direction*, which is what one
+//! surface makes and what a moment rotating through the axes does not: the best surface is
+//! also accepted when it explains at least
 //! [`DIRECTIONAL_FIT_MIN`], the signature's scatter matrix Σ s sᵀ has at least
 //! [`RANK1_MIN`] of its trace on its principal axis, and that axis is within
 //! acos([`DIRECTION_COS_MIN`]) of the surface's column.
@@ -51,8 +51,8 @@ pub const DIRECTIONAL_FIT_MIN: f64 = 0.5;
 /// (1 = all samples along one line; a moment turning evenly through 3 axes gives ≈ 1/3).
 pub const RANK1_MIN: f64 = 0.9;
 /// Fixed-direction bar: least |cos| between the principal axis and the surface's column
-/// (0.7 ≈ 45°). Set against the quick suite with ±20 % mismatch (isolation 94.8 % → 99.0 %);
-/// a fixed-direction fit below 0.8 means cos² < 0.8, i.e. an angle above 26°, so this bar is
+/// (0.7 ≈ 45°): wide enough to admit the signatures that model mismatch tilts; a
+/// fixed-direction fit below 0.8 means cos² < 0.8, i.e. an angle above 26°, so this bar is
 /// what admits the tilted signatures at all.
 pub const DIRECTION_COS_MIN: f64 = 0.7;
 

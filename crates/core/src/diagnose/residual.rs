@@ -29,7 +29,7 @@
 //! A second, independent test uses seed 000's ball: ‖e_m‖ > ball_factor · κσ + ball_noise
 //! (the noise term because κσ bounds the disturbance's share of e_m, not the gyro noise).
 
-use super::debounce::{held_for, release_after};
+use super::debounce::{held_for, latch};
 use super::params::{DiagnosisParams, TIME_EPS_S};
 use crate::{Mat3, Vec3};
 
@@ -238,19 +238,14 @@ impl ResidualDetector {
         self.strong_s = held_for(self.strong_s, strong, dt_s);
         let held = self.above_s >= self.hold_s - TIME_EPS_S
             || self.strong_s >= self.strong_hold_s - TIME_EPS_S;
-        if !self.detected && above && held {
-            self.detected = true;
-            self.below_s = 0.0;
-        } else if self.detected
-            && release_after(
-                &mut self.below_s,
-                ratio < self.exit_ratio,
-                self.clear_s,
-                dt_s,
-            )
-        {
-            self.detected = false;
-        }
+        latch(
+            &mut self.detected,
+            &mut self.below_s,
+            above && held,
+            ratio < self.exit_ratio,
+            self.clear_s,
+            dt_s,
+        );
         ResidualOut {
             residual_rad_s2: res,
             f_norm_rad_s2: fnorm,

@@ -26,7 +26,7 @@
 //! Flags: ACTUATOR | STUCK/HARDOVER/FLOAT/LOSS_OF_EFFECTIVENESS for an isolated surface,
 //! ADDITIVE for an unattributed moment fault, GYRO | GYRO_BIAS/GYRO_DRIFT for a gyro axis.
 
-use super::debounce::{held_for, release_after};
+use super::debounce::{held_for, latch};
 use super::gyro::{GyroMonitor, GyroOut};
 use super::indicator::FaultIndicator;
 use super::isolate::Isolator;
@@ -109,15 +109,14 @@ impl Seed000Diagnoser {
         let p = &self.params;
         let above = d > p.indicator_beta;
         self.ind_above_s = held_for(self.ind_above_s, above, dt_s);
-        if !self.ind_detected && above && self.ind_above_s >= p.hold_s - TIME_EPS_S {
-            self.ind_detected = true;
-            self.ind_below_s = 0.0;
-        } else if self.ind_detected {
-            let low = d < p.exit_ratio * p.indicator_beta;
-            if release_after(&mut self.ind_below_s, low, p.clear_s, dt_s) {
-                self.ind_detected = false;
-            }
-        }
+        latch(
+            &mut self.ind_detected,
+            &mut self.ind_below_s,
+            above && self.ind_above_s >= p.hold_s - TIME_EPS_S,
+            d < p.exit_ratio * p.indicator_beta,
+            p.clear_s,
+            dt_s,
+        );
         (above, self.ind_detected)
     }
 

@@ -20,22 +20,19 @@
 //! Discretisation: semi-implicit (symplectic) Euler over the sample interval `dt_s`: Ŵ is
 //! advanced first and x̂ is then advanced with the f̂ of the new weights, with the input `u`
 //! that was applied over that interval (the sample carries it). Explicit Euler on the pair
-//! (e_m, Ŵ) adds energy every step (the weight loop is a lightly damped oscillator at high γ)
-//! and made f̂ ring at 10-20 Hz in closed loop; the symplectic update does not. Because Euler's O(dt²) term can
-//! still grow ‖Ŵ‖ when the gradient is large, an update that would leave the ball
+//! (e_m, Ŵ) adds energy every step (the weight loop is a lightly damped oscillator at high γ),
+//! so f̂ would ring in closed loop; the symplectic update does not. Because Euler's O(dt²)
+//! term can still grow ‖Ŵ‖ when the gradient is large, an update that would leave the ball
 //! ‖Ŵ‖ ≤ max(M_w, previous ‖Ŵ‖) is scaled back onto it (discrete projection). A sample
 //! interval longer than half the inverse of the fastest error-dynamics rate (max(λmax(H), ω),
-//! below) is split into equal sub-steps with the same y and u (e.g. 2 at 250 Hz with the
-//! defaults, 1 at 1 kHz), so that slow telemetry cannot make the discretisation unstable.
+//! below) is split into equal sub-steps with the same y and u, so that slow telemetry cannot
+//! make the discretisation unstable.
 //!
 //! Weight-loop dynamics: near e_m = 0 (η ≈ constant) the pair (e_m, f̂) obeys
 //! `ë_m + H ė_m + γ‖η‖² P e_m ≈ −ḟ − ṙ` — a second-order loop with ω² ≈ γ‖η‖²λ(P) and
-//! damping set by H = ½ P⁻¹ Qₗ. With γ = 10 and the default network, ‖η‖² ≈ 10.8 and
-//! ω ≈ 65-80 rad/s; the paper's Qₗ gives H ≈ diag(3, 0.6, 3) /s, a damping ratio of
-//! 0.004-0.02: f̂ rings at ≈ 12 Hz on gyro noise and, with ±20 % model mismatch, through the
-//! FTC's compensation (f̂ RMS 0.5 rad/s² against a true lumped term of 0.09 in the arena's
-//! nominal run 4391, surfaces chattering; `mavftc bench --suite full --trace 4391`). The
-//! default Qₗ is therefore `100 P` (H = 50 I, damping ratio ≈ 0.3-0.4); see
+//! damping set by H = ½ P⁻¹ Qₗ. A weakly damped loop (small H against ω) makes f̂ ring on
+//! gyro noise and, under model mismatch, through the FTC's compensation, so the default Qₗ is
+//! a multiple of P that makes H = ½ P⁻¹ Qₗ a scalar large enough to damp the weight loop; see
 //! [`RbfParams::default`](crate::params::RbfParams).
 //!
 //! Network: `N = g³` nodes whose centres form a `g × g × g` grid over
