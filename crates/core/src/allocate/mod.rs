@@ -4,8 +4,8 @@
 //! The effectiveness `B` (rad/s² per rad) is an input, separate from the algorithm (as in
 //! PX4's control_allocator), so a diagnosed fault changes `B` or the bounds, not the code:
 //! a stuck surface gets `lo = hi = stuck angle`, a lost one a zero column.
-//! Algorithms: [`pinv`] (B⁺ then clip; redistributed pseudo-inverse). A constrained
-//! fixed-point allocator (seed 003) implements the same trait.
+//! Algorithms: [`pinv`] (B⁺ then clip; redistributed pseudo-inverse; roll/pitch before yaw);
+//! any further allocator implements the same trait.
 
 pub mod pinv;
 

@@ -1,5 +1,10 @@
 //! Pseudo-inverse allocation.
 //!
+//! Inputs: the virtual command `v` (rad/s², body FRD), the effectiveness `B` (rad/s² per rad,
+//! 3 × [`MAX_SURFACES`]; a zero column is an absent or lost surface) and the per-surface
+//! bounds (rad). Output: an [`Allocation`]: deflections `u` (rad) within the bounds, the
+//! achieved `B u` and the unattained `v − B u` (rad/s²). No allocation.
+//!
 //! `B⁺ = Bᵀ (B Bᵀ)⁻¹` (Moore-Penrose for a full-row-rank 3×m `B`; a tiny Tikhonov term
 //! keeps it defined when a fault removes an axis' authority). [`PseudoInverse`] clips the
 //! result to the bounds. [`Redistributed`] (redistributed pseudo-inverse) fixes the surfaces

@@ -1,6 +1,11 @@
 //! Seed 000's robust active fault-tolerant controller (eqs. 23-25) and the contrast
 //! controller without fault compensation (eq. 30), as one law with two variants.
 //!
+//! Inputs per step (body FRD): the reference `x_r` (rad/s) and `ẋ_r` (rad/s²), the measured
+//! rates `y` (rad/s), the estimate f̂ (rad/s²), `dt_s` (s) and the previous step's unattained
+//! demand (rad/s²). Output: [`ControlTerms`]: the virtual command `v` (rad/s²) for the
+//! allocator, with its compensation and robust parts, and the tracking error `e` (rad/s).
+//!
 //! ```text
 //! e = y − x_r
 //! v = ẋ_r − λ1 e − λ2 ∫e − A(y) y − Q − E f̂ − E u_rc           (FTC, eq. 23; u = B⁺ v)

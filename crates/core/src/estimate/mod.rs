@@ -5,8 +5,9 @@
 //! previous sample — and `dt_s`, the time since the previous sample (s), taken from the
 //! samples' own timestamps by the caller. Output: an [`Estimate`].
 //!
-//! Methods: [`rbf`] (seed 000, the RBF adaptive observer). The high-gain and MLNN observers
-//! (seed 001), MMAE/EMMAE banks (seed 002) and the UKF-PF (seed 003) implement the same trait.
+//! Methods: [`rbf`] (seed 000, the RBF adaptive observer) and [`highgain`] (seed 001's
+//! high-gain observer as an extended-state observer); any further method implements the
+//! same trait.
 
 pub mod highgain;
 pub mod rbf;
