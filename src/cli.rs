@@ -57,7 +57,7 @@ pub enum Command {
     /// Score every diagnosis method on a scenario suite (the arena).
     Bench {
         #[command(flatten)]
-        bench: mavftc::arena::BenchArgs,
+        bench: BenchArgs,
         #[command(flatten)]
         common: Common,
     },
@@ -72,6 +72,44 @@ pub enum Command {
         #[command(flatten)]
         common: Common,
     },
+}
+
+/// `mavftc bench` arguments.
+#[derive(clap::Args, Debug, Clone)]
+pub struct BenchArgs {
+    /// Suite name (`quick`, `full`) or TOML file.
+    #[arg(long, default_value = "quick")]
+    pub suite: String,
+    /// Comma-separated methods: rbf, highgain, px4.
+    #[arg(long, default_value = "rbf,highgain,px4", value_delimiter = ',')]
+    pub methods: Vec<String>,
+    /// Worker threads (default: available cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Output folder (default out/bench/<suite>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print exactly one JSON object on stdout (files are still written).
+    #[arg(long)]
+    pub json: bool,
+    /// Fly only run RUN of the suite (the `run` column of runs.csv) with each method and write
+    /// its every step to `trace_RUN_<method>.csv` in the output folder (a post-mortem of one
+    /// run: why it alarmed, or missed).
+    #[arg(long, value_name = "RUN")]
+    pub trace: Option<usize>,
+}
+
+impl From<BenchArgs> for mavftc::arena::BenchOptions {
+    fn from(a: BenchArgs) -> Self {
+        Self {
+            suite: a.suite,
+            methods: a.methods,
+            jobs: a.jobs,
+            out: a.out,
+            json: a.json,
+            trace: a.trace,
+        }
+    }
 }
 
 #[derive(clap::Args, Debug)]
@@ -194,7 +232,7 @@ pub fn run(cli: Cli) -> Result<()> {
                 highgain: config.highgain,
                 config,
             };
-            mavftc::arena::run_bench_with(&bench, &setup)
+            Ok(mavftc::arena::run_bench_with(&bench.into(), &setup)?)
         }
         Command::Reproduce(a) => reproduce(a),
         Command::Config {
@@ -235,7 +273,7 @@ fn reproduce(a: ReproduceArgs) -> Result<()> {
         ..Default::default()
     };
     let t0 = Instant::now();
-    let mut outcome = cao2019::run(&af, &opts);
+    let mut outcome = cao2019::run(&af, &opts)?;
     outcome.summary.wall_time_s = t0.elapsed().as_secs_f64();
     write_outputs(&a.out, &af, &outcome)?;
     let s = &outcome.summary;

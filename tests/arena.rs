@@ -34,8 +34,8 @@ fn csv_is_identical_for_any_jobs() {
     let sc = suite.scenarios();
     let setup = BenchSetup::default();
     let methods = [Method::Rbf, Method::HighGain, Method::Px4];
-    let one = csv(&run_all(&setup, &suite, &sc, &methods, 1, false));
-    let three = csv(&run_all(&setup, &suite, &sc, &methods, 3, false));
+    let one = csv(&run_all(&setup, &suite, &sc, &methods, 1, false).unwrap());
+    let three = csv(&run_all(&setup, &suite, &sc, &methods, 3, false).unwrap());
     assert_eq!(one, three);
     assert_eq!(one.lines().count(), 1 + sc.len() * methods.len());
 }
@@ -51,7 +51,8 @@ fn tiny_suite_detects_the_hard_overs() {
         &[Method::Rbf],
         2,
         false,
-    );
+    )
+    .unwrap();
     let a = aggregate(&rows, Method::Rbf);
     eprintln!("{a:?}");
     assert_eq!(a["missed_rate_hard_over"], 0.0);

@@ -50,7 +50,8 @@ fn run_with(
         &spec(Some(fault), 6.0, seed),
         LoopKind::Rbf,
         None,
-    );
+    )
+    .expect("the loop builds");
     let before: Vec<_> = r.alarms_s.iter().filter(|&&t| t < ONSET_S).collect();
     assert!(
         before.is_empty(),
@@ -94,7 +95,8 @@ fn nominal_minute_has_no_detection() {
             &spec(None, 60.0, 11),
             kind,
             None,
-        );
+        )
+        .expect("the loop builds");
         eprintln!(
             "nominal 60 s ({name}): alarms {:?}, tracking RMSE {:.4} rad/s",
             r.alarms_s, r.track_rmse

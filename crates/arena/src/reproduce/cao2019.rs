@@ -16,16 +16,14 @@
 //!
 //! Metrics use samples with t ≥ 2 s (after the initial transient).
 
-use crate::plot::{decimate, write_svg, Panel, Series};
-use mavftc_core::allocate::pinv::{Prioritised, PseudoInverse, Redistributed};
-use mavftc_core::allocate::{Allocator, SurfaceBounds};
-use mavftc_core::control::ftc::{FtcController, FtcVariant};
-use mavftc_core::control::Controller;
-use mavftc_core::estimate::rbf::RbfObserver;
-use mavftc_core::estimate::{FaultEstimator, Sample};
+use crate::plot::{per_axis, series, write_svg, Panel, PlotError, Series};
+use mavftc_core::allocate::SurfaceBounds;
+use mavftc_core::build::{self, BuildError, EstimatorKind};
+use mavftc_core::control::ftc::FtcVariant;
+use mavftc_core::estimate::Sample;
 use mavftc_core::model::ControlModel;
-use mavftc_link::config::{AllocatorKind, Config, RbfParams};
-use mavftc_sitl::actuator::ActuatorModel;
+use mavftc_link::config::{Config, RbfParams};
+use mavftc_sitl::actuator::{ActuatorBank, ActuatorModel};
 use mavftc_sitl::disturbance::DisturbanceConfig;
 use mavftc_sitl::fault::{AdditiveFault, Fault, FaultSpec};
 use mavftc_sitl::kinematics::wrap_pi;
@@ -81,9 +79,8 @@ pub struct Row {
     pub saturated: bool,
 }
 
-/// Fly the §5 scenario once with one controller variant and observer parameters.
-pub fn fly(af: &Airframe, opts: &Options, variant: FtcVariant, observer: &RbfParams) -> Vec<Row> {
-    let model = ControlModel::from_airframe(af);
+/// The simulator of the §5 scenario: the additive fault from t = 0, started on the reference.
+fn simulator(af: &Airframe, opts: &Options) -> Simulator {
     let sim_cfg = SimConfig {
         actuators: opts.actuators,
         disturbance: Some(DisturbanceConfig {
@@ -104,13 +101,23 @@ pub fn fly(af: &Airframe, opts: &Options, variant: FtcVariant, observer: &RbfPar
     });
     let r0 = reference(0.0);
     sim.reset(r0.rates_rad_s, reference_euler(0.0).0);
-    let mut obs = RbfObserver::new(model, observer);
-    let mut ctrl = FtcController::new(model, opts.config.ftc, variant);
-    let mut alloc: Box<dyn Allocator> = match opts.config.ftc.allocator {
-        AllocatorKind::Pinv => Box::new(PseudoInverse),
-        AllocatorKind::Redistributed => Box::new(Redistributed),
-        AllocatorKind::Prioritised => Box::new(Prioritised),
-    };
+    sim
+}
+
+/// Fly the §5 scenario once with one controller variant and observer parameters. The parts
+/// come from `mavftc_core::build` (RBF estimator, FTC law, the configured allocator).
+pub fn fly(
+    af: &Airframe,
+    opts: &Options,
+    variant: FtcVariant,
+    observer: &RbfParams,
+) -> Result<Vec<Row>, BuildError> {
+    let model = ControlModel::from_airframe(af);
+    let mut sim = simulator(af, opts);
+    let hg = &opts.config.highgain;
+    let mut obs = build::estimator(EstimatorKind::Rbf, model, observer, hg)?;
+    let mut ctrl = build::controller(model, opts.config.ftc, variant);
+    let mut alloc = build::allocator(opts.config.ftc.allocator);
     let limits = *sim.limits_rad();
     let rates = sim.actuators().rate_limits_rad_s();
     let steps = (opts.duration_s / opts.dt_s).round() as usize;
@@ -118,7 +125,7 @@ pub fn fly(af: &Airframe, opts: &Options, variant: FtcVariant, observer: &RbfPar
     let mut u_prev = SurfaceVec::zeros();
     // The observer is given the airframe's actuator model's prediction of the surface
     // positions for the commands (an autopilot knows its commands, not the positions).
-    let mut act_model = mavftc_sitl::actuator::ActuatorBank::new(af, opts.actuators);
+    let mut act_model = ActuatorBank::new(af, opts.actuators);
     let mut unattained = Vec3::zeros();
     for k in 0..=steps {
         let t = k as f64 * opts.dt_s;
@@ -129,14 +136,12 @@ pub fn fly(af: &Airframe, opts: &Options, variant: FtcVariant, observer: &RbfPar
         } else {
             act_model.step(&u_prev, opts.dt_s)
         };
-        let est = obs.step(
-            &Sample {
-                t_s: t,
-                gyro_rad_s: st.gyro_rad_s,
-                surfaces_rad: u_seen,
-            },
-            dt,
-        );
+        let sample = Sample {
+            t_s: t,
+            gyro_rad_s: st.gyro_rad_s,
+            surfaces_rad: u_seen,
+        };
+        let est = obs.step(&sample, dt);
         let r = reference(t);
         let terms = ctrl.step(&r, &st.gyro_rad_s, &est, dt, &unattained);
         let bounds = match opts.actuators {
@@ -144,7 +149,6 @@ pub fn fly(af: &Airframe, opts: &Options, variant: FtcVariant, observer: &RbfPar
             ActuatorModel::Real => SurfaceBounds::from_limits(&limits, &rates, &u_prev, opts.dt_s),
         };
         let a = alloc.allocate(&terms.virtual_rad_s2, model.b(), &bounds);
-        let (er, _, _) = reference_euler(t);
         rows.push(Row {
             t_s: t,
             x: st.rates_rad_s,
@@ -155,7 +159,7 @@ pub fn fly(af: &Airframe, opts: &Options, variant: FtcVariant, observer: &RbfPar
             u_pos: st.surfaces_rad,
             e: terms.error_rad_s,
             euler: st.euler_rad(),
-            euler_r: er,
+            euler_r: reference_euler(t).0,
             saturated: a.saturated && opts.actuators == ActuatorModel::Real,
         });
         if k < steps {
@@ -164,7 +168,7 @@ pub fn fly(af: &Airframe, opts: &Options, variant: FtcVariant, observer: &RbfPar
         u_prev = a.u_rad;
         unattained = a.unattained_rad_s2;
     }
-    rows
+    Ok(rows)
 }
 
 /// Per-axis RMS over rows with t ≥ [`METRIC_START_S`].
@@ -256,20 +260,20 @@ pub struct Outcome {
 
 /// Run the reproduction (both controllers; configured and paper observer parameters).
 /// `wall_time_s` is filled in by the caller, who owns the clock.
-pub fn run(af: &Airframe, opts: &Options) -> Outcome {
+pub fn run(af: &Airframe, opts: &Options) -> Result<Outcome, BuildError> {
     let obs = opts.config.observer;
-    let ftc = fly(af, opts, FtcVariant::Robust, &obs);
-    let contrast = fly(af, opts, FtcVariant::Contrast, &obs);
+    let ftc = fly(af, opts, FtcVariant::Robust, &obs)?;
+    let contrast = fly(af, opts, FtcVariant::Contrast, &obs)?;
     let paper = RbfParams {
         gamma: RbfParams::PAPER_GAMMA,
         q_lyapunov: RbfParams::PAPER_QL,
         ..obs
     };
-    let ftc_p = fly(af, opts, FtcVariant::Robust, &paper);
-    let con_p = fly(af, opts, FtcVariant::Contrast, &paper);
+    let ftc_p = fly(af, opts, FtcVariant::Robust, &paper)?;
+    let con_p = fly(af, opts, FtcVariant::Contrast, &paper)?;
     let n = af.n_surfaces();
     let steps = ftc.len() - 1;
-    Outcome {
+    Ok(Outcome {
         summary: Summary {
             scenario: "cao2019",
             limits: match opts.actuators {
@@ -291,7 +295,7 @@ pub fn run(af: &Airframe, opts: &Options) -> Outcome {
         },
         ftc,
         contrast,
-    }
+    })
 }
 
 /// CSV of every signal of both runs, one row per step (deterministic formatting).
@@ -341,86 +345,74 @@ pub fn csv(af: &Airframe, ftc: &[Row], con: &[Row]) -> String {
     s
 }
 
+/// The line `name` of `y(row)` against t (s), at most 2000 points.
+fn ts<'a>(name: &'a str, rows: &[Row], y: impl Fn(&Row) -> f64) -> Series<'a> {
+    series(name, rows, 2000, |r| (r.t_s, y(r)))
+}
+
+/// Fig. 2: fault and estimate per axis (FTC run).
+fn fault_panels(ftc: &[Row]) -> Vec<Panel<'static>> {
+    let axes = ["p", "q", "r"];
+    per_axis(|i| {
+        Panel::new(
+            format!("Fault f_{} and RBF estimate (FTC run)", axes[i]),
+            "rad/s²",
+            vec![ts("f", ftc, |r| r.f[i]), ts("f̂", ftc, |r| r.f_hat[i])],
+        )
+    })
+}
+
+/// Fig. 3: attitude per axis, reference against both controllers.
+fn attitude_panels<'a>(ftc: &[Row], con: &[Row]) -> Vec<Panel<'a>> {
+    let names = ["roll φ", "pitch θ", "yaw ψ"];
+    per_axis(|i| {
+        Panel::new(
+            format!(
+                "Attitude {} : reference, FTC (eq. 23), contrast (eq. 30)",
+                names[i]
+            ),
+            "rad",
+            vec![
+                ts("reference", ftc, |r| r.euler_r[i]),
+                ts("FTC", ftc, |r| r.euler[i]),
+                ts("contrast", con, |r| r.euler[i]),
+            ],
+        )
+    })
+}
+
+/// Fig. 4: every surface's position over one run.
+fn surface_panel<'a>(af: &'a Airframe, rows: &[Row], title: &str) -> Panel<'a> {
+    Panel::new(
+        title,
+        "rad",
+        af.surfaces
+            .iter()
+            .enumerate()
+            .map(|(j, s)| ts(s.name.as_str(), rows, |r| r.u_pos[j]))
+            .collect(),
+    )
+}
+
 /// Figures equivalent to the paper's figs. 2-4, as SVG in `dir`.
 pub fn plots(
     af: &Airframe,
     dir: &Path,
     ftc: &[Row],
     con: &[Row],
-) -> Result<Vec<std::path::PathBuf>, String> {
-    let pts = |rows: &[Row], f: &dyn Fn(&Row) -> f64| {
-        decimate(rows.iter().map(|r| (r.t_s, f(r))).collect(), 2000)
-    };
-    let axes = ["p", "q", "r"];
-    let mut out = Vec::new();
+) -> Result<Vec<std::path::PathBuf>, PlotError> {
     let p2 = dir.join("fig2_fault_estimate.svg");
-    let panels: Vec<Panel> = (0..3)
-        .map(|i| Panel {
-            title: format!("Fault f_{} and RBF estimate (FTC run)", axes[i]),
-            y_label: "rad/s²",
-            series: vec![
-                Series {
-                    name: "f",
-                    points: pts(ftc, &|r| r.f[i]),
-                },
-                Series {
-                    name: "f̂",
-                    points: pts(ftc, &|r| r.f_hat[i]),
-                },
-            ],
-        })
-        .collect();
-    write_svg(&p2, "t (s)", &panels)?;
-    out.push(p2);
+    write_svg(&p2, "t (s)", &fault_panels(ftc))?;
     let p3 = dir.join("fig3_attitude_tracking.svg");
-    let names = ["roll φ", "pitch θ", "yaw ψ"];
-    let panels: Vec<Panel> = (0..3)
-        .map(|i| Panel {
-            title: format!(
-                "Attitude {} : reference, FTC (eq. 23), contrast (eq. 30)",
-                names[i]
-            ),
-            y_label: "rad",
-            series: vec![
-                Series {
-                    name: "reference",
-                    points: pts(ftc, &|r| r.euler_r[i]),
-                },
-                Series {
-                    name: "FTC",
-                    points: pts(ftc, &|r| r.euler[i]),
-                },
-                Series {
-                    name: "contrast",
-                    points: pts(con, &|r| r.euler[i]),
-                },
-            ],
-        })
-        .collect();
-    write_svg(&p3, "t (s)", &panels)?;
-    out.push(p3);
+    write_svg(&p3, "t (s)", &attitude_panels(ftc, con))?;
     let p4 = dir.join("fig4_surface_deflections.svg");
-    let mk = |rows: &[Row], title: &str| Panel {
-        title: title.to_string(),
-        y_label: "rad",
-        series: af
-            .surfaces
-            .iter()
-            .enumerate()
-            .map(|(j, s)| Series {
-                name: s.name.as_str(),
-                points: pts(rows, &|r| r.u_pos[j]),
-            })
-            .collect(),
-    };
     write_svg(
         &p4,
         "t (s)",
         &[
-            mk(ftc, "Surface deflections, FTC (eq. 23)"),
-            mk(con, "Surface deflections, contrast (eq. 30)"),
+            surface_panel(af, ftc, "Surface deflections, FTC (eq. 23)"),
+            surface_panel(af, con, "Surface deflections, contrast (eq. 30)"),
         ],
     )?;
-    out.push(p4);
-    Ok(out)
+    Ok(vec![p2, p3, p4])
 }

@@ -1,0 +1,255 @@
+//! Flying a suite: every scenario with every method (and the contrast loop), scored.
+//!
+//! Inputs: a [`BenchSetup`], the [`Suite`] (its dt_s and attitude switch), its [`Scenario`]s
+//! and the methods. Output: one [`RunRow`] per (run, method), sorted by (run index, method),
+//! identical for any number of worker threads; or the first [`FlightError`] (by run index).
+//!
+//! Scoring (see [`crate::metrics`]): the detection delay and false alarms from the alarm
+//! times; the verdict is the settled diagnosis (the last one while detected, else the one at
+//! the first alarm after the onset), judged against the scenario's true element and class;
+//! the magnitude error (in the unit of `Diagnosis::magnitude`) only when both are right.
+
+use crate::flight::{self, fly, FlightError, FlightResult, FlightSpec, LoopKind};
+use crate::method::{BenchSetup, Method};
+use crate::metrics::score;
+use crate::suite::{FaultKind, Scenario, Suite};
+use mavftc_core::diagnose::{Diagnosis, Element, FaultClass};
+use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Mutex;
+
+/// One (run, method) result.
+#[derive(Debug, Clone)]
+pub struct RunRow {
+    pub scenario: Scenario,
+    pub method: Method,
+    pub delay_s: Option<f64>,
+    pub false_alarms: usize,
+    pub element: Option<Element>,
+    pub class: Option<FaultClass>,
+    pub isolated_ok: Option<bool>,
+    pub classified_ok: Option<bool>,
+    pub magnitude_est: f64,
+    pub magnitude_err: f64,
+    pub fault_rmse: f64,
+    pub track_rmse: f64,
+    pub track_rmse_contrast: f64,
+    pub peak_att_err_rad: f64,
+    pub peak_att_err_contrast_rad: f64,
+    pub steps: usize,
+    pub wall_ns: u128,
+}
+
+fn expected(s: &Scenario) -> Option<(Element, FaultClass)> {
+    let k = s.kind?;
+    let el = if k.is_gyro() {
+        Element::Gyro(s.element)
+    } else {
+        Element::Surface(s.element)
+    };
+    let cl = match k {
+        FaultKind::Stuck => FaultClass::Stuck,
+        FaultKind::HardOver => FaultClass::HardOver,
+        FaultKind::Float => FaultClass::Float,
+        FaultKind::Loe => FaultClass::LossOfEffectiveness,
+        FaultKind::GyroBias => FaultClass::GyroBias,
+        FaultKind::GyroDrift => FaultClass::GyroDrift,
+    };
+    Some((el, cl))
+}
+
+/// The true magnitude in the unit of `Diagnosis::magnitude` (NaN when none).
+fn true_magnitude(s: &Scenario, limit_rad: f64) -> f64 {
+    match s.kind {
+        Some(FaultKind::Stuck) | Some(FaultKind::GyroBias) | Some(FaultKind::GyroDrift) => {
+            s.magnitude
+        }
+        Some(FaultKind::HardOver) => limit_rad.copysign(s.magnitude),
+        Some(FaultKind::Loe) => 1.0 - s.magnitude,
+        Some(FaultKind::Float) => 0.0,
+        None => f64::NAN,
+    }
+}
+
+/// The flight of scenario `s` of `suite`.
+pub(crate) fn spec_of(s: &Scenario, suite: &Suite) -> FlightSpec {
+    FlightSpec {
+        dt_s: suite.dt_s,
+        duration_s: s.duration_s,
+        seed: s.seed,
+        sigma_rad_s2: s.sigma_rad_s2,
+        gyro_noise_rad_s: s.gyro_noise_rad_s,
+        mismatch: s.mismatch,
+        fault: s.fault(),
+        attitude_input: suite.attitude_input,
+    }
+}
+
+/// Fly scenario `s` once with `kind` (no trace).
+pub(crate) fn fly_scenario(
+    setup: &BenchSetup,
+    suite: &Suite,
+    s: &Scenario,
+    kind: LoopKind,
+    trace: Option<&mut Vec<flight::TraceRow>>,
+) -> Result<FlightResult, FlightError> {
+    fly(
+        &setup.airframe,
+        &setup.config,
+        &setup.diagnosis,
+        &setup.highgain,
+        &spec_of(s, suite),
+        kind,
+        trace,
+    )
+}
+
+/// The loops flown for one scenario: the methods' own, plus the contrast flight, which serves
+/// the tracking ratio of fault runs (and px4); nominal runs without px4 skip it (their
+/// contrast columns are NaN).
+fn loops_of(s: &Scenario, methods: &[Method]) -> Vec<LoopKind> {
+    let mut kinds: Vec<LoopKind> = methods.iter().map(|m| m.loop_kind()).collect();
+    if s.kind.is_some() || methods.contains(&Method::Px4) {
+        kinds.push(LoopKind::Contrast);
+    }
+    kinds.sort();
+    kinds.dedup();
+    kinds
+}
+
+/// Score method `m`'s flight `f` of scenario `s`; `contrast` = (tracking RMSE, peak attitude
+/// error) of the contrast flight (NaN when not flown), `limit` the element's position limit.
+fn score_row(
+    s: &Scenario,
+    m: Method,
+    f: &FlightResult,
+    contrast: (f64, f64),
+    limit: f64,
+) -> RunRow {
+    let sc = score(&f.alarms_s, s.kind.map(|_| s.onset_s));
+    let verdict: Option<Diagnosis> = if sc.delay_s.is_some() {
+        f.last_detected.or(f.first_after_onset)
+    } else {
+        None
+    };
+    let exp = expected(s);
+    let (el, cl) = (
+        verdict.and_then(|d| d.element),
+        verdict.and_then(|d| d.class),
+    );
+    let isolated_ok = exp
+        .filter(|_| verdict.is_some())
+        .map(|(e, _)| el == Some(e));
+    let classified_ok = exp
+        .filter(|_| verdict.is_some())
+        .map(|(_, c)| cl == Some(c));
+    let mag = verdict.map_or(f64::NAN, |d| d.magnitude);
+    let err = if isolated_ok == Some(true) && classified_ok == Some(true) {
+        (mag - true_magnitude(s, limit)).abs()
+    } else {
+        f64::NAN
+    };
+    RunRow {
+        scenario: *s,
+        method: m,
+        delay_s: sc.delay_s,
+        false_alarms: sc.false_alarms,
+        element: el,
+        class: cl,
+        isolated_ok,
+        classified_ok,
+        magnitude_est: mag,
+        magnitude_err: err,
+        fault_rmse: f.fault_rmse,
+        track_rmse: f.track_rmse,
+        track_rmse_contrast: contrast.0,
+        peak_att_err_rad: f.peak_attitude_err,
+        peak_att_err_contrast_rad: contrast.1,
+        steps: f.steps,
+        wall_ns: f.wall_ns,
+    }
+}
+
+/// Fly one scenario with every method (and the contrast loop), deterministically.
+pub fn run_scenario(
+    setup: &BenchSetup,
+    suite: &Suite,
+    s: &Scenario,
+    methods: &[Method],
+) -> Result<Vec<RunRow>, FlightError> {
+    let mut flights: BTreeMap<LoopKind, FlightResult> = BTreeMap::new();
+    for k in loops_of(s, methods) {
+        flights.insert(k, fly_scenario(setup, suite, s, k, None)?);
+    }
+    let contrast = flights
+        .get(&LoopKind::Contrast)
+        .map_or((f64::NAN, f64::NAN), |c| {
+            (c.track_rmse, c.peak_attitude_err)
+        });
+    let limit = setup
+        .airframe
+        .surfaces
+        .get(s.element)
+        .map_or(f64::NAN, |x| x.limit_rad);
+    Ok(methods
+        .iter()
+        .map(|&m| score_row(s, m, &flights[&m.loop_kind()], contrast, limit))
+        .collect())
+}
+
+/// Fly every scenario on `jobs` threads; rows sorted by (run index, method). A flight that
+/// cannot be flown stops the bench: the error of the lowest run index among those flown.
+pub fn run_all(
+    setup: &BenchSetup,
+    suite: &Suite,
+    scenarios: &[Scenario],
+    methods: &[Method],
+    jobs: usize,
+    progress: bool,
+) -> Result<Vec<RunRow>, FlightError> {
+    let next = AtomicUsize::new(0);
+    let done = AtomicUsize::new(0);
+    let failed = AtomicBool::new(false);
+    let out: Mutex<Vec<RunRow>> = Mutex::new(Vec::with_capacity(scenarios.len() * methods.len()));
+    let errors: Mutex<Vec<(usize, FlightError)>> = Mutex::new(Vec::new());
+    let n = scenarios.len();
+    std::thread::scope(|sc| {
+        for _ in 0..jobs.max(1) {
+            sc.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                if i >= n || failed.load(Ordering::Relaxed) {
+                    break;
+                }
+                match run_scenario(setup, suite, &scenarios[i], methods) {
+                    Ok(rows) => {
+                        if let Ok(mut o) = out.lock() {
+                            o.extend(rows);
+                        }
+                    }
+                    Err(e) => {
+                        failed.store(true, Ordering::Relaxed);
+                        if let Ok(mut errs) = errors.lock() {
+                            errs.push((i, e));
+                        }
+                        break;
+                    }
+                }
+                let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+                if progress && (d == n || d % (n / 100).max(1) == 0) {
+                    eprint!("\rbench: {d}/{n} runs");
+                    if d == n {
+                        eprintln!();
+                    }
+                }
+            });
+        }
+    });
+    let mut errors = errors.into_inner().unwrap_or_default();
+    errors.sort_by_key(|(i, _)| *i);
+    if let Some((_, e)) = errors.into_iter().next() {
+        return Err(e);
+    }
+    let mut rows = out.into_inner().unwrap_or_default();
+    rows.sort_by_key(|r| (r.scenario.index, r.method));
+    Ok(rows)
+}
