@@ -3,7 +3,7 @@
 //! reference of `mavftc::arena::flight`, and `Seed000Diagnoser` watching. Prints the
 //! detection delays.
 
-use mavftc::arena::flight::{fly, FlightSpec, LoopKind};
+use mavftc::arena::flight::{fly, FlightResult, FlightSpec, LoopKind};
 use mavftc::config::Config;
 use mavftc::diagnose::{DiagnosisParams, Element, FaultClass};
 use mavftc::estimate::highgain::HighGainParams;
@@ -31,6 +31,20 @@ fn spec(fault: Option<Fault>, duration_s: f64, seed: u64) -> FlightSpec {
     }
 }
 
+/// Fly `kind` on the shipped airframe with default parameters except the diagnoser's `p`.
+fn fly_default(kind: LoopKind, p: &DiagnosisParams, spec: &FlightSpec) -> FlightResult {
+    fly(
+        &Airframe::cao2019(),
+        &Config::default(),
+        p,
+        &HighGainParams::default(),
+        spec,
+        kind,
+        None,
+    )
+    .expect("the loop builds")
+}
+
 /// Fly; return (delay s, settled element, class, magnitude).
 fn run(fault: Fault, seed: u64) -> (Option<f64>, Option<Element>, Option<FaultClass>, f64) {
     run_with(fault, seed, &DiagnosisParams::default())
@@ -41,17 +55,7 @@ fn run_with(
     seed: u64,
     p: &DiagnosisParams,
 ) -> (Option<f64>, Option<Element>, Option<FaultClass>, f64) {
-    let af = Airframe::cao2019();
-    let r = fly(
-        &af,
-        &Config::default(),
-        p,
-        &HighGainParams::default(),
-        &spec(Some(fault), 6.0, seed),
-        LoopKind::Rbf,
-        None,
-    )
-    .expect("the loop builds");
+    let r = fly_default(LoopKind::Rbf, p, &spec(Some(fault), 6.0, seed));
     let before: Vec<_> = r.alarms_s.iter().filter(|&&t| t < ONSET_S).collect();
     assert!(
         before.is_empty(),
@@ -85,18 +89,8 @@ fn check(name: &str, fault: Fault, element: Element, class: FaultClass) -> (f64,
 
 #[test]
 fn nominal_minute_has_no_detection() {
-    let af = Airframe::cao2019();
     for (kind, name) in [(LoopKind::Rbf, "rbf"), (LoopKind::HighGain, "highgain")] {
-        let r = fly(
-            &af,
-            &Config::default(),
-            &DiagnosisParams::default(),
-            &HighGainParams::default(),
-            &spec(None, 60.0, 11),
-            kind,
-            None,
-        )
-        .expect("the loop builds");
+        let r = fly_default(kind, &DiagnosisParams::default(), &spec(None, 60.0, 11));
         eprintln!(
             "nominal 60 s ({name}): alarms {:?}, tracking RMSE {:.4} rad/s",
             r.alarms_s, r.track_rmse

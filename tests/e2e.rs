@@ -14,24 +14,15 @@
 //!    twice with the demo scenario: the two flights are bit-identical and no sample waits out
 //!    the lockstep timeout; the speed is printed.
 
+mod common;
+
+use common::{free_udp_port, mavftc, runtime, scratch_dir};
 use std::process::Command;
-
-fn bin() -> &'static str {
-    env!("CARGO_BIN_EXE_mavftc")
-}
-
-fn free_udp_port() -> u16 {
-    std::net::UdpSocket::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
 
 /// `mavftc sitl` on `udpin:127.0.0.1:PORT` at `speedup` × real time for `sim_s` simulated
 /// seconds with `seed` (callers add outputs and spawn).
 fn sitl_real_time(port: u16, speedup: f64, sim_s: f64, seed: u64) -> Command {
-    let mut c = Command::new(bin());
+    let mut c = mavftc();
     c.args([
         "sitl",
         "--listen",
@@ -54,7 +45,7 @@ fn spawn_companion(
     json: &std::path::Path,
     stderr: std::process::Stdio,
 ) -> std::process::Child {
-    Command::new(bin())
+    mavftc()
         .args(["run", "--connect", &format!("udpout:127.0.0.1:{port}")])
         .args(extra)
         .arg("--summary-json")
@@ -78,8 +69,7 @@ fn stop_companion(comp: &mut std::process::Child) -> std::process::ExitStatus {
 
 #[test]
 fn ten_nominal_minutes_no_fault_declared() {
-    let dir = std::env::temp_dir().join(format!("mavftc-e2e-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch_dir("e2e");
     let port = free_udp_port();
     let speedup = 20.0;
     let sim_s = 600.0;
@@ -133,14 +123,10 @@ fn stuck_elevator_detected_and_rates_mode_lowers_tracking_error() {
         speedup: 4.0,
         seed: 1,
         port: 0,
-        out: std::env::temp_dir().join(format!("mavftc-e2e-demo-{}", std::process::id())),
+        out: scratch_dir("e2e-demo"),
         quiet: true,
     };
-    let rt = tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-        .unwrap();
-    let r = rt
+    let r = runtime()
         .block_on(mavftc::demo::run(&af, &Config::default(), &scenario, &o))
         .unwrap();
     let f = &r.faults[0];
@@ -175,10 +161,9 @@ fn lockstep_flight_with(
     sim_s: f64,
     scenario: &std::path::Path,
 ) -> (serde_json::Value, serde_json::Value) {
-    let dir = std::env::temp_dir().join(format!("mavftc-e2e-lock-{}-{tag}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch_dir(&format!("e2e-lock-{tag}"));
     let port = free_udp_port();
-    let mut sitl = Command::new(bin())
+    let mut sitl = mavftc()
         .args([
             "sitl",
             "--listen",
@@ -221,8 +206,7 @@ fn lockstep_flight_with(
 #[test]
 fn rudder_hard_over_beyond_authority_is_degraded_over_the_wire() {
     // The rudder is the only yaw surface: hard over, the others cannot make up its moment.
-    let dir = std::env::temp_dir().join(format!("mavftc-e2e-degraded-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch_dir("e2e-degraded");
     let scenario = dir.join("rudder_hard_over.toml");
     std::fs::write(
         &scenario,
@@ -369,8 +353,7 @@ fn every_fault_kind_injected_over_the_wire_is_detected() {
     // Injected at 6 s, or later if the companion is armed late (see `gcs_inject`); the
     // flight leaves ≥ 12 s after that for the slowest detections (drift, LOE: ≈ 1.4 s).
     let (at_s, sim_s, speedup) = (6.0, 24.0, 10.0);
-    let dir = std::env::temp_dir().join(format!("mavftc-e2e-kinds-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch_dir("e2e-kinds");
     let mut missed = Vec::new();
     for (i, (name, unit, ty, inst)) in cases.iter().enumerate() {
         let port = free_udp_port();

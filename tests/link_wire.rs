@@ -1,6 +1,9 @@
 //! The wire: golden frame bytes of our messages, round trips through the framer, and the
 //! transports over real loopback sockets and a socat PTY pair.
 
+mod common;
+
+use common::{free_tcp_port, runtime, scratch_dir};
 use mavftc::link::dialect::MavMessage;
 use mavftc::link::frame::{encode, FrameParser};
 use mavftc::link::mapping::{self, ActuatorHealth, FtcControl, FtcStatus, SensorHealth, TruthSlot};
@@ -158,17 +161,9 @@ async fn exchange(a: &str, b: &str) {
     assert_eq!(p.stats.crc_errors + p.stats.malformed, 0);
 }
 
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
-
 #[tokio::test]
 async fn udp_loopback() {
-    let port = free_port();
+    let port = free_tcp_port();
     exchange(
         &format!("udpin:127.0.0.1:{port}"),
         &format!("udpout:127.0.0.1:{port}"),
@@ -178,7 +173,7 @@ async fn udp_loopback() {
 
 #[tokio::test]
 async fn tcp_loopback() {
-    let port = free_port();
+    let port = free_tcp_port();
     let a: Address = format!("tcpin:127.0.0.1:{port}").parse().unwrap();
     let mut server = Link::open(&a).await.unwrap();
     let task = tokio::spawn(async move {
@@ -213,8 +208,7 @@ async fn tcp_loopback() {
 
 #[tokio::test]
 async fn serial_over_socat_pty_pair() {
-    let dir = std::env::temp_dir().join(format!("mavftc-pty-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch_dir("pty");
     let (pa, pb) = (dir.join("a"), dir.join("b"));
     let mut socat = match std::process::Command::new("socat")
         .arg("-d")
@@ -249,15 +243,12 @@ fn companion_with_poll_window_answers_every_sample_and_stops_promptly() {
     use mavftc::link::companion::OutputMode;
     use std::net::UdpSocket;
     use std::time::{Duration, Instant};
-    let port = free_port();
+    let port = free_tcp_port();
     let mut cfg = Config::default();
     cfg.companion.poll_window_us = 200.0;
     let (stop, stop_rx) = tokio::sync::oneshot::channel::<()>();
     let companion = std::thread::spawn(move || {
-        let rt = tokio::runtime::Builder::new_current_thread()
-            .enable_all()
-            .build()
-            .unwrap();
+        let rt = runtime();
         let addr: Address = format!("udpin:127.0.0.1:{port}").parse().unwrap();
         rt.block_on(mavftc::link::run::run_companion(
             &addr,

@@ -1,19 +1,15 @@
 //! `mavftc reproduce cao2019` end to end: JSON contract, determinism, the targets.
 
-use std::process::Command;
+mod common;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_mavftc"))
-}
+use common::{fresh_path, mavftc};
 
 fn tmp(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("mavftc-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+    fresh_path(&format!("test-{name}"))
 }
 
 fn run_json(args: &[&str], out: &std::path::Path) -> serde_json::Value {
-    let o = bin()
+    let o = mavftc()
         .args(["reproduce", "cao2019", "--json", "--out"])
         .arg(out)
         .args(args)
@@ -107,7 +103,7 @@ fn same_seed_same_csv_other_seed_other_disturbance() {
 fn refused(args: &[&str], file_text: Option<(&str, String)>, expect: &[&str]) {
     let dir = tmp("bad");
     std::fs::create_dir_all(&dir).unwrap();
-    let mut cmd = bin();
+    let mut cmd = mavftc();
     cmd.args(["reproduce", "cao2019", "--duration", "3", "--out"])
         .arg(dir.join("o"))
         .args(args);

@@ -101,6 +101,19 @@ pub enum SuiteError {
     },
 }
 
+/// A key of the suite and why its value was refused (before the origin is known).
+struct Refusal {
+    key: String,
+    reason: String,
+}
+
+fn bad(key: &str, reason: String) -> Refusal {
+    Refusal {
+        key: key.into(),
+        reason,
+    }
+}
+
 /// One run of the matrix.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Scenario {
@@ -229,11 +242,18 @@ impl Suite {
     }
 
     fn validate(&self, origin: &str) -> Result<(), SuiteError> {
-        let bad = |key: &str, reason: String| SuiteError::Invalid {
-            origin: origin.into(),
-            key: key.into(),
-            reason,
-        };
+        self.validate_times()
+            .and_then(|()| self.validate_levels())
+            .and_then(|()| self.validate_faults())
+            .map_err(|Refusal { key, reason }| SuiteError::Invalid {
+                origin: origin.into(),
+                key,
+                reason,
+            })
+    }
+
+    /// dt, durations, the non-empty lists and the onsets: the first refusal.
+    fn validate_times(&self) -> Result<(), Refusal> {
         if !(self.dt_s.is_finite() && self.dt_s >= 1e-4 && self.dt_s <= 0.01) {
             return Err(bad(
                 "dt_s",
@@ -275,6 +295,11 @@ impl Suite {
                 ));
             }
         }
+        Ok(())
+    }
+
+    /// The disturbance, noise and mismatch levels.
+    fn validate_levels(&self) -> Result<(), Refusal> {
         for &v in self.sigma_rad_s2.iter().chain(&self.gyro_noise_rad_s) {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(bad(
@@ -288,6 +313,11 @@ impl Suite {
                 return Err(bad("mismatch", format!("must be in [0, 0.9), got {m}")));
             }
         }
+        Ok(())
+    }
+
+    /// Every `[[fault]]` group: non-empty, elements in range, magnitudes valid for the kind.
+    fn validate_faults(&self) -> Result<(), Refusal> {
         for (g, f) in self.faults.iter().enumerate() {
             let key = |k: &str| format!("fault[{g}].{k}");
             if f.magnitudes.is_empty() || f.elements.is_empty() {

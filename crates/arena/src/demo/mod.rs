@@ -28,12 +28,19 @@ use std::path::Path;
 /// The shipped default scenario.
 pub const DEMO_SCENARIO: &str = include_str!("../../../../sitl/scenarios/demo.toml");
 
+/// How the demo flies and where it writes.
 pub struct DemoOptions {
+    /// Simulated seconds per flight.
     pub duration_s: f64,
+    /// Pace of each flight (× real time).
     pub speedup: f64,
+    /// Seed of the SITL's disturbance and noise.
     pub seed: u64,
+    /// Loopback UDP port (0: pick a free one).
     pub port: u16,
+    /// Output folder (`demo_report.json`, `demo_tracking.svg`).
     pub out: std::path::PathBuf,
+    /// No status line on stderr.
     pub quiet: bool,
 }
 
