@@ -334,11 +334,12 @@ pub async fn run_companion(
     for m in low.drain(..) {
         sender.send_one(&mut link, ids, &m).await;
     }
+    let (detections, events) = comp.take_log();
     Ok(RunSummary {
         messages_in,
         messages_out: sender.sent,
         frames: parser.stats,
-        counters: comp.counters,
+        counters: comp.counters(),
         send_errors: sender.errors,
         unsent_no_peer_bytes: link.unsent_no_peer,
         autopilot: comp
@@ -348,8 +349,8 @@ pub async fn run_companion(
         setpoint_latency: latency.summary(),
         setpoint_ready_latency: ready.summary(),
         reports_dropped,
-        detections: std::mem::take(&mut comp.detections),
-        events: std::mem::take(&mut comp.events),
+        detections,
+        events,
     })
 }
 

@@ -1,0 +1,395 @@
+//! The companion's logic, free of I/O and clocks (sans-IO): decoded MAVLink messages in,
+//! MAVLink messages out, as a pipeline of named stages composed by [`Companion`].
+//!
+//! Inputs: decoded messages ([`Inbound`]) with the local monotonic time `now_s` (s) at which
+//! they arrived, used only for staleness and report pacing, and periodic
+//! [`Companion::on_tick`] calls. Estimation runs on the messages' own timestamps
+//! (`time_usec` / `time_boot_ms`), never on arrival time. Outputs: messages appended to the
+//! caller's `out` vector, in the order the stages produce them. Units: rad, rad/s, rad/s², s;
+//! body FRD.
+//!
+//! # The stage shape
+//!
+//! Every stage is a struct implementing [`Stage`]: one `step(&mut self, input, t) -> output`
+//! with a named input and output type in the stage's file and the explicit [`Time`] of the
+//! sample (arrival time, sample timestamp, `dt` from the timestamps). No stage reads a clock.
+//! Stages that keep state across a gap reset have a `reset`. The reports stage is the one
+//! sink for STATUSTEXT and the event log: its messages wait in its outbox until the
+//! composition moves them to `out` (at once, so the order in `out` is the order of the steps).
+//!
+//! # One gyro sample through the stages
+//!
+//! 1. [`ingest`] (`ingest.rs`): messages other than gyro samples update the latest servo
+//!    outputs (mapped to deflections through the airframe's servo calibration), attitude and
+//!    autopilot rate target, find the autopilot by its heartbeat and settle the stream
+//!    requests' ACKs. A gyro sample (HIGHRES_IMU preferred, then SCALED_IMU, then ATTITUDE
+//!    rates) is admitted or dropped: before the autopilot's heartbeat, from a worse source
+//!    than one seen within 1 s, a duplicate timestamp or an older one are counted and dropped;
+//!    a gap longer than `gap_reset_s` (or an autopilot reboot) asks for a reset of the
+//!    estimators. The admitted sample carries its [`Time`] (`dt` = 0 after a reset).
+//! 2. [`estimator`] (`estimator.rs`), only once servo outputs are known: the surface
+//!    deflections pass through the airframe's actuator model, then the configured fault
+//!    estimator (`companion.estimator`) on the airframe model gives f̂.
+//! 3. [`diagnoser`] (`diagnoser.rs`): after `warmup_s` from a start or reset, the configured
+//!    diagnoser (`companion.diagnoser`) turns f̂ into a [`Diagnosis`]; before that the last
+//!    one is held.
+//! 4. [`supervisor`] (`supervisor.rs`): the supervisor state machine advances on the
+//!    diagnosis and the authority shortfall seen beside the autopilot.
+//! 5. [`reports`] (`reports.rs`): STATUSTEXT for a supervisor transition, an event for a
+//!    change of the blamed element, a [`Detection`] for a fault declaration.
+//! 6. [`reference`] (`reference.rs`): the rate reference — the autopilot's own ATTITUDE_TARGET
+//!    in `monitor`, the scripted seed-000 profile or an attitude hold (started at engagement)
+//!    in `rates`/`attitude`.
+//! 7. [`control_law`] (`control_law.rs`): the rate-loop observer estimates `f_cl` of the
+//!    autopilot's closed inner loop `ẋ = (x_sp − x)/τ + f_cl`, seed 000's law (eq. 23/25) on
+//!    that model and its pseudo-inverse give the corrected rate setpoint
+//!    `x_sp = x + τ (ẋ_r − λ1 e − λ2 ∫e − f̂_cl − u_rc)`, limited to ±`max_rate_rad_s`; `x` is the
+//!    gyro less the diagnosed bias of an axis declared faulty.
+//! 8. [`output`] (`output.rs`): in `rates`/`attitude` the setpoint goes out at once
+//!    (SET_ATTITUDE_TARGET, preceded by the OFFBOARD request once `engage` is due); in
+//!    `monitor` nothing is sent.
+//!
+//! Periodically ([`Companion::on_tick`]): HEARTBEAT (1 Hz), SET_MESSAGE_INTERVAL requests
+//! (retried until ACKed, 3 tries), staleness (STATUSTEXT on telemetry loss), and the
+//! FTC_STATUS / FTC_ACTUATOR_HEALTH / FTC_SENSOR_HEALTH / FTC_CONTROL / NAMED_VALUE_FLOAT
+//! reports at `status_rate_hz` ([`reports`]).
+
+use super::dialect::MavMessage;
+use super::mapping::{AutopilotKind, Inbound};
+use crate::config::Config;
+use mavftc_core::build::BuildError;
+use mavftc_core::diagnose::supervisor::SupervisorState;
+use mavftc_sitl::{Airframe, Vec3};
+
+pub mod control_law;
+pub mod diagnoser;
+pub mod estimator;
+pub mod ingest;
+pub mod output;
+pub mod reference;
+pub mod reports;
+pub mod supervisor;
+
+use control_law::{LawIn, RateLaw};
+use diagnoser::{DiagnoserIn, DiagnoserStage};
+use estimator::{EstimatorIn, SurfaceEstimator};
+use ingest::{Admitted, GyroIn, Ingest, Observed};
+use output::{Output, OutputIn};
+use reference::{ReferenceIn, ReferenceStage};
+use reports::{ReportIn, Reports, Snapshot};
+use supervisor::{SupervisorIn, SupervisorStage};
+
+pub use reports::{describe, Detection, Event, MAX_DETECTIONS};
+
+/// The explicit time of one step: no stage reads a clock.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Time {
+    /// Local monotonic time at which the sample arrived (s); staleness and pacing only.
+    pub now_s: f64,
+    /// The sample's own timestamp (µs, autopilot clock).
+    pub sample_us: u64,
+    /// Time since the previous admitted sample (s, from the timestamps); 0 after a reset.
+    pub dt_s: f64,
+}
+
+impl Time {
+    /// The sample's timestamp in seconds.
+    pub fn sample_s(&self) -> f64 {
+        self.sample_us as f64 * 1e-6
+    }
+}
+
+/// One stage of the pipeline: a named input, a named output and the explicit time.
+pub trait Stage {
+    type In;
+    type Out;
+    fn step(&mut self, input: &Self::In, t: Time) -> Self::Out;
+}
+
+/// What the companion may command.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OutputMode {
+    /// Observe and report; never command the vehicle.
+    Monitor,
+    /// Body-rate setpoints (PX4 OFFBOARD, ArduCopter GUIDED/GUIDED_NOGPS, our SITL).
+    Rates,
+    /// Attitude quaternion setpoints (ArduPlane GUIDED ignores body rates).
+    Attitude,
+}
+
+/// Counters for the summary.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+pub struct Counters {
+    pub gyro_samples: u64,
+    pub before_heartbeat: u64,
+    pub duplicates: u64,
+    pub out_of_order: u64,
+    pub gap_resets: u64,
+    pub rejected_values: u64,
+    pub wrong_target: u64,
+    pub superseded_source: u64,
+    pub setpoints_sent: u64,
+    pub status_sent: u64,
+    pub statustext_sent: u64,
+    pub telemetry_losses: u64,
+    pub faults_declared: u64,
+    pub interval_acks_accepted: u64,
+    pub interval_acks_refused: u64,
+}
+
+/// Why a companion could not be built from its configuration.
+#[derive(Debug, thiserror::Error)]
+pub enum CompanionError {
+    #[error(transparent)]
+    Build(#[from] BuildError),
+}
+
+/// The companion: the composition of its stages.
+pub struct Companion {
+    mode: OutputMode,
+    ingest: Ingest,
+    estimator: SurfaceEstimator,
+    diagnoser: DiagnoserStage,
+    supervisor: SupervisorStage,
+    reference: ReferenceStage,
+    law: RateLaw,
+    output: Output,
+    reports: Reports,
+    /// The latest results of the stages, for the periodic reports.
+    latest: Snapshot,
+}
+
+impl Companion {
+    pub fn new(airframe: Airframe, cfg: &Config, mode: OutputMode) -> Result<Self, CompanionError> {
+        Ok(Self {
+            mode,
+            ingest: Ingest::new(&airframe, &cfg.companion),
+            estimator: SurfaceEstimator::new(&airframe, cfg)?,
+            diagnoser: DiagnoserStage::new(&airframe, cfg)?,
+            supervisor: SupervisorStage::new(&airframe, &cfg.diagnosis),
+            reference: ReferenceStage::new(&cfg.companion, mode),
+            law: RateLaw::new(cfg, mode)?,
+            output: Output::new(&cfg.companion, mode),
+            reports: Reports::new(airframe, &cfg.companion),
+            latest: Snapshot::default(),
+        })
+    }
+
+    pub fn autopilot(&self) -> Option<(u8, u8, AutopilotKind)> {
+        self.ingest.autopilot()
+    }
+
+    pub fn supervisor_state(&self) -> SupervisorState {
+        self.supervisor.state()
+    }
+
+    /// Latest fault estimate f̂ (rad/s²).
+    pub fn fault_estimate(&self) -> Vec3 {
+        self.latest.est.fault_rad_s2
+    }
+
+    pub fn mode(&self) -> OutputMode {
+        self.mode
+    }
+
+    /// Our (system, component) ids as they go on the wire.
+    pub fn header_ids(&self) -> (u8, u8) {
+        self.ingest.header_ids()
+    }
+
+    /// Everything counted so far, from every stage.
+    pub fn counters(&self) -> Counters {
+        let r = self.reports.counts();
+        Counters {
+            setpoints_sent: self.output.setpoints_sent(),
+            status_sent: r.status_sent,
+            statustext_sent: r.statustext_sent,
+            faults_declared: r.faults_declared,
+            ..*self.ingest.counters()
+        }
+    }
+
+    /// The event log (at most `MAX_EVENTS`, the oldest half dropped when full).
+    pub fn events(&self) -> &[Event] {
+        self.reports.events()
+    }
+
+    /// Fault declarations (at most [`MAX_DETECTIONS`]).
+    pub fn detections(&self) -> &[Detection] {
+        self.reports.detections()
+    }
+
+    /// Move the fault declarations and the event log out (for a run summary).
+    pub fn take_log(&mut self) -> (Vec<Detection>, Vec<Event>) {
+        self.reports.take_log()
+    }
+
+    /// Count a value refused by the mapping.
+    pub fn on_rejected(&mut self) {
+        self.ingest.on_rejected();
+    }
+
+    /// Whether setpoints may be sent now (fresh telemetry, output mode active).
+    pub fn sending(&self) -> bool {
+        self.mode != OutputMode::Monitor && !self.ingest.stale()
+    }
+
+    /// Handle one message from system `sys`, component `comp`.
+    pub fn on_message(
+        &mut self,
+        now_s: f64,
+        sys: u8,
+        comp: u8,
+        msg: &Inbound,
+        out: &mut Vec<MavMessage>,
+    ) {
+        self.reports.start(now_s);
+        match self.ingest.observe(sys, comp, msg) {
+            Observed::Nothing => {}
+            Observed::Notice(severity, text) => self.say(now_s, severity, text, out),
+            Observed::Gyro(g) => self.on_gyro(now_s, &g, out),
+        }
+    }
+
+    /// Periodic work: heartbeat, stream requests, staleness, reports.
+    pub fn on_tick(&mut self, now_s: f64, out: &mut Vec<MavMessage>) {
+        self.reports.start(now_s);
+        self.reports.heartbeat(now_s, out);
+        self.ingest.request_streams(now_s, out);
+        if let Some((severity, text)) = self.ingest.check_stale(now_s, self.mode) {
+            self.say(now_s, severity, text, out);
+        }
+        if self.reports.status_due(now_s) && self.ingest.last_sample_us().is_some() {
+            self.latest.stale = self.ingest.stale();
+            self.latest.state = self.supervisor.state();
+            self.reports.status(now_s, self.mode, &self.latest, out);
+        }
+    }
+
+    /// A STATUSTEXT and an event, stamped with the last admitted sample's time.
+    fn say(&mut self, now_s: f64, severity: u8, text: String, out: &mut Vec<MavMessage>) {
+        let sample_t_s = self.ingest.last_sample_us().map(|t| t as f64 * 1e-6);
+        self.reports.text(now_s, sample_t_s, severity, text);
+        self.reports.drain_into(out);
+    }
+
+    fn reset_estimators(&mut self) {
+        self.diagnoser.reset();
+        self.estimator.reset();
+        self.law.reset();
+    }
+
+    /// One gyro sample through the stages (see the module doc).
+    fn on_gyro(&mut self, now_s: f64, g: &GyroIn, out: &mut Vec<MavMessage>) {
+        let arrival = Time {
+            now_s,
+            sample_us: g.time_us,
+            dt_s: 0.0,
+        };
+        let Some(Admitted {
+            t,
+            reset,
+            recovered,
+        }) = self.ingest.step(g, arrival)
+        else {
+            return;
+        };
+        if reset {
+            self.reset_estimators();
+        }
+        if recovered {
+            self.say(
+                now_s,
+                5,
+                "mavftc: telemetry back, estimators restarted".into(),
+                out,
+            );
+        }
+        self.latest.y = g.rates_rad_s;
+        self.latest.t_us = g.time_us;
+        if let Some(u_cmd) = self.ingest.servo() {
+            self.monitor(g.rates_rad_s, u_cmd, t, out);
+        }
+        self.command(g.rates_rad_s, t, out);
+    }
+
+    /// Stages 2–5: estimator, diagnoser, supervisor, reports.
+    fn monitor(
+        &mut self,
+        y: Vec3,
+        u_cmd: mavftc_sitl::SurfaceVec,
+        t: Time,
+        out: &mut Vec<MavMessage>,
+    ) {
+        let (est, u) = self.estimator.step(&EstimatorIn { y, u_cmd }, t);
+        self.latest.est = est;
+        let input = DiagnoserIn {
+            est,
+            y,
+            u,
+            attitude: self.ingest.attitude(),
+        };
+        let diag = self.diagnoser.step(&input, t);
+        self.latest.diag = diag;
+        let transition = self.supervisor.step(
+            &SupervisorIn {
+                diag,
+                u_cmd,
+                rate_clamp_frac: self.latest.rate_clamp_frac,
+            },
+            t,
+        );
+        let input = ReportIn {
+            transition,
+            diag,
+            state: self.supervisor.state(),
+        };
+        self.reports.step(&input, t);
+        self.reports.drain_into(out);
+    }
+
+    /// Stages 6–8: reference, control law, output.
+    fn command(&mut self, y: Vec3, t: Time, out: &mut Vec<MavMessage>) {
+        let input = ReferenceIn {
+            y,
+            attitude: self.ingest.attitude(),
+            autopilot_target: self.ingest.autopilot_target(),
+        };
+        let reference = self.reference.step(&input, t);
+        self.latest.reference = reference;
+        let input = LawIn {
+            reference,
+            y,
+            diag: self.latest.diag,
+            setpoint_in_force: self.output.setpoint_in_force(),
+        };
+        let law = self.law.step(&input, t);
+        self.latest.setpoint = law.setpoint;
+        self.latest.rate_clamp_frac = law.rate_clamp_frac;
+        self.latest.terms = law.terms;
+        let input = OutputIn {
+            setpoint: law.setpoint,
+            y,
+            attitude: self.ingest.attitude(),
+            autopilot_target: self.ingest.autopilot_target(),
+            engaged_at_us: self.reference.engaged_at_us(),
+            autopilot: self.ingest.autopilot(),
+            target: self.ingest.target(),
+        };
+        let sent = self.output.step(&input, t);
+        if let Some(m) = sent.mode_request {
+            out.push(m);
+        }
+        if sent.engaged {
+            let text = "mavftc: setpoint stream running, asking for OFFBOARD".into();
+            self.say(t.now_s, 5, text, out);
+        }
+        if let Some(m) = sent.setpoint {
+            out.push(m);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;

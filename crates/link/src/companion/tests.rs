@@ -1,0 +1,117 @@
+//! The companion's composition: admission counters, the autopilot filter, monitor vs rates
+//! output and staleness.
+
+use super::*;
+use crate::mapping::{self, ids, GyroSource};
+
+fn comp(mode: OutputMode) -> Companion {
+    Companion::new(Airframe::cao2019(), &Config::default(), mode).unwrap()
+}
+
+fn hb(c: &mut Companion, out: &mut Vec<MavMessage>) {
+    c.on_message(
+        0.0,
+        1,
+        1,
+        &Inbound::Heartbeat {
+            autopilot: AutopilotKind::MavftcSitl,
+            is_vehicle: true,
+            custom_mode: SITL_MARKER,
+        },
+        out,
+    );
+}
+
+const SITL_MARKER: u32 = mapping::SITL_MODE_MARKER;
+
+fn gyro(c: &mut Companion, now: f64, t_us: u64, out: &mut Vec<MavMessage>) {
+    c.on_message(
+        now,
+        1,
+        1,
+        &Inbound::Gyro {
+            time_us: t_us,
+            rates_rad_s: Vec3::new(0.01, 0.0, 0.0),
+            source: GyroSource::HighresImu,
+        },
+        out,
+    );
+}
+
+#[test]
+fn waits_for_heartbeat_then_counts_duplicates_reordering_and_gaps() {
+    let mut c = comp(OutputMode::Monitor);
+    let mut out = Vec::new();
+    gyro(&mut c, 0.0, 1000, &mut out);
+    assert_eq!(c.counters().before_heartbeat, 1);
+    hb(&mut c, &mut out);
+    c.on_message(
+        0.0,
+        1,
+        1,
+        &Inbound::Servo {
+            time_us: 0,
+            pwm_us: [1500; 16],
+        },
+        &mut out,
+    );
+    gyro(&mut c, 0.01, 10_000, &mut out);
+    gyro(&mut c, 0.02, 14_000, &mut out);
+    gyro(&mut c, 0.02, 14_000, &mut out); // duplicate
+    gyro(&mut c, 0.03, 12_000, &mut out); // older
+    gyro(&mut c, 0.04, 18_000, &mut out);
+    gyro(&mut c, 0.5, 418_000, &mut out); // 400 ms gap > 100 ms
+    assert_eq!(c.counters().gyro_samples, 4);
+    assert_eq!(c.counters().duplicates, 1);
+    assert_eq!(c.counters().out_of_order, 1);
+    assert_eq!(c.counters().gap_resets, 1);
+}
+
+#[test]
+fn only_the_autopilots_telemetry_is_used() {
+    let mut c = comp(OutputMode::Monitor);
+    let mut out = Vec::new();
+    hb(&mut c, &mut out);
+    c.on_message(
+        0.0,
+        7,
+        1,
+        &Inbound::Gyro {
+            time_us: 5,
+            rates_rad_s: Vec3::zeros(),
+            source: GyroSource::HighresImu,
+        },
+        &mut out,
+    );
+    assert_eq!(c.counters().wrong_target, 1);
+    assert_eq!(c.counters().gyro_samples, 0);
+}
+
+#[test]
+fn monitor_never_commands_and_rates_stops_on_stale_data() {
+    let mut out = Vec::new();
+    let mut m = comp(OutputMode::Monitor);
+    hb(&mut m, &mut out);
+    for k in 0..100u64 {
+        gyro(&mut m, k as f64 * 0.004, 1000 + k * 4000, &mut out);
+        m.on_tick(k as f64 * 0.004, &mut out);
+    }
+    assert!(!out.iter().any(|x| matches!(x, MavMessage::SET_ATTITUDE_TARGET(_) | MavMessage::COMMAND_LONG(_) if !matches!(x, MavMessage::COMMAND_LONG(c) if c.command as u32 == ids::CMD_SET_MESSAGE_INTERVAL))));
+    assert_eq!(m.counters().setpoints_sent, 0);
+
+    let mut r = comp(OutputMode::Rates);
+    out.clear();
+    hb(&mut r, &mut out);
+    for k in 0..50u64 {
+        gyro(&mut r, k as f64 * 0.004, 1000 + k * 4000, &mut out);
+    }
+    assert_eq!(r.counters().setpoints_sent, 50);
+    // No data for 300 ms: stale → STATUSTEXT, no more setpoints until fresh data.
+    out.clear();
+    r.on_tick(0.2 + 0.3, &mut out);
+    assert!(!r.sending());
+    assert!(out.iter().any(|x| matches!(x, MavMessage::STATUSTEXT(_))));
+    assert_eq!(r.counters().telemetry_losses, 1);
+    gyro(&mut r, 0.6, 1000 + 50 * 4000 + 500_000, &mut out);
+    assert!(r.sending());
+}
