@@ -1,0 +1,120 @@
+//! The async edge loops: read bytes → frames → domain messages → a sans-IO core → frames
+//! out. One task each, `tokio::select!` over the link, a tick and the shutdown signal.
+//!
+//! - [`run_companion`] (`companion_loop.rs`): the companion on an [`Address`], until shutdown;
+//!   output a [`RunSummary`]. The setpoint path has priority: what a datagram produces for the
+//!   vehicle (`SET_ATTITUDE_TARGET`, `COMMAND_LONG`, in the order produced) is sent straight
+//!   after that datagram is processed; every other output (reports, STATUSTEXT) waits in a
+//!   bounded queue ([`LOW_QUEUE_CAP`]) and goes out one message per loop turn when no input is
+//!   pending (`biased` select: input first). The time from a datagram's `recv` returning to
+//!   its setpoint's `send` returning is recorded in a
+//! [`LatencyHistogram`](crate::latency::LatencyHistogram). With
+//!   `companion.poll_window_us` set, the loop polls for the next expected gyro datagram
+//!   instead of sleeping until it ([`ArrivalPredictor`], [`MAX_POLL_PERIOD`]).
+//! - [`run_sitl`] (`sitl_loop.rs`): the built-in SITL autopilot on an [`Address`], in real
+//!   time or in lockstep with a companion ([`Pace`]); output a [`SitlSummary`].
+//! - [`Sender`] (`sender.rs`): frames out with our header and a running sequence number.
+//!
+//! Clocks are read here only (tokio's monotonic `Instant`) and passed to the sans-IO cores as
+//! `now_s` (s since the loop started).
+
+mod companion_loop;
+mod sender;
+mod sitl_loop;
+
+pub use companion_loop::{run_companion, ArrivalPredictor, LOW_QUEUE_CAP, MAX_POLL_PERIOD};
+pub use sender::{Sender, PACK_BYTES};
+pub use sitl_loop::{run_sitl, Pace, SitlSummary, LOCKSTEP_TIMEOUT};
+
+use super::companion::{Counters, Detection, Event};
+use super::frame::FrameStats;
+use super::latency::LatencySummary;
+use std::sync::atomic::{AtomicU64, AtomicU8};
+
+/// Live values for a status line, shared with the caller.
+#[derive(Debug, Default)]
+pub struct Live {
+    /// SITL simulation time (µs).
+    pub sim_us: AtomicU64,
+    /// SITL mode (0 AUTO, 1 OFFBOARD).
+    pub sitl_mode: AtomicU8,
+    /// Companion supervisor state.
+    pub state: AtomicU8,
+    /// Companion fault estimate norm (mrad/s²).
+    pub fault_mrad_s2: AtomicU64,
+}
+
+/// What a run did.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct RunSummary {
+    pub messages_in: u64,
+    pub messages_out: u64,
+    pub frames: FrameStats,
+    pub counters: Counters,
+    pub send_errors: u64,
+    pub unsent_no_peer_bytes: u64,
+    pub autopilot: Option<String>,
+    pub final_state: String,
+    /// Datagram received → its setpoint sent, measured in this process (µs).
+    pub setpoint_latency: LatencySummary,
+    /// Datagram received → its setpoint encoded and about to be sent (µs): the part of
+    /// `setpoint_latency` that is ours rather than the operating system's `send`.
+    pub setpoint_ready_latency: LatencySummary,
+    /// Reports dropped because the low-priority output queue was full (counted, never silent).
+    pub reports_dropped: u64,
+    /// Fault declarations with the sample time at which each was made.
+    pub detections: Vec<Detection>,
+    #[serde(skip)]
+    pub events: Vec<Event>,
+}
+
+impl RunSummary {
+    pub fn print(&self) {
+        eprintln!("mavftc run summary:");
+        eprintln!(
+            "  autopilot: {}",
+            self.autopilot.as_deref().unwrap_or("none found")
+        );
+        eprintln!(
+            "  messages in {} / out {}; send errors {}",
+            self.messages_in, self.messages_out, self.send_errors
+        );
+        let f = &self.frames;
+        eprintln!("  bad input: CRC {} | unknown id {} | malformed {} | skipped bytes {} | rejected values {} | wrong source {}", f.crc_errors, f.unknown_ids, f.malformed, f.bytes_skipped, self.counters.rejected_values, self.counters.wrong_target);
+        let c = &self.counters;
+        eprintln!("  gyro samples {} (duplicates {}, out of order {}, gap resets {}, superseded source {})", c.gyro_samples, c.duplicates, c.out_of_order, c.gap_resets, c.superseded_source);
+        eprintln!("  setpoints sent {}; reports {}; STATUSTEXT {}; telemetry losses {}; faults declared {}", c.setpoints_sent, c.status_sent, c.statustext_sent, c.telemetry_losses, c.faults_declared);
+        eprintln!(
+            "  stream requests accepted {} refused {}",
+            c.interval_acks_accepted, c.interval_acks_refused
+        );
+        let l = &self.setpoint_latency;
+        if l.count > 0 {
+            eprintln!(
+                "  setpoint latency (datagram in → setpoint out, in process): p50 {:.0} µs, p99 {:.0} µs, max {:.0} µs over {}",
+                l.p50_us, l.p99_us, l.max_us, l.count
+            );
+            let r = &self.setpoint_ready_latency;
+            eprintln!(
+                "    of which before the send call: p50 {:.0} µs, p99 {:.0} µs",
+                r.p50_us, r.p99_us
+            );
+        }
+        if self.reports_dropped > 0 {
+            eprintln!(
+                "  reports dropped (output queue full): {}",
+                self.reports_dropped
+            );
+        }
+        for d in &self.detections {
+            eprintln!(
+                "  fault declared at sample t = {:.3} s: {}",
+                d.sample_t_s, d.blamed
+            );
+        }
+        eprintln!("  final supervisor state: {}", self.final_state);
+        for e in &self.events {
+            eprintln!("  [{:8.3} s] {}", e.t_s, e.text);
+        }
+    }
+}
