@@ -16,10 +16,10 @@
 //!
 //! The inversion is the pseudo-inverse without bounds, built by
 //! `mavftc_core::build::allocator(AllocatorKind::Pinv)`. The surface allocator choice
-//! `ftc.allocator` does not apply here: the companion commands rate setpoints, not surfaces —
-//! the autopilot allocates its own surfaces, and the only bound on a rate setpoint is the
-//! ±`max_rate_rad_s` limit applied after the inversion, so a redistributing or prioritising
-//! allocator (which acts only on bounded, coupled columns) would change nothing on `B = I/τ`.
+//! `ftc.allocator` does not apply here: the companion commands rate setpoints, not surfaces,
+//! and the autopilot allocates its own surfaces. The only bound on a rate setpoint is the
+//! ±`max_rate_rad_s` limit, applied after the inversion so that the fraction it removes can
+//! be handed to the supervisor; without bounds every allocator kind reduces to `B⁺ v`.
 
 use super::{OutputMode, Stage, Time};
 use crate::config::{Config, RbfParams};

@@ -13,9 +13,13 @@
 //! Every stage is a struct implementing [`Stage`]: one `step(&mut self, input, t) -> output`
 //! with a named input and output type in the stage's file and the explicit [`Time`] of the
 //! sample (arrival time, sample timestamp, `dt` from the timestamps). No stage reads a clock.
-//! Stages that keep state across a gap reset have a `reset`. The reports stage is the one
-//! sink for STATUSTEXT and the event log: its messages wait in its outbox until the
-//! composition moves them to `out` (at once, so the order in `out` is the order of the steps).
+//! Stages that keep state across a gap reset have a `reset`. Two stages also face the link
+//! outside the per-sample path: [`ingest::Ingest`] takes in the other messages
+//! (`observe`) and does the periodic stream requests and staleness check; [`reports::Reports`]
+//! does the periodic heartbeat and status set. The reports stage is the one sink for
+//! STATUSTEXT and the event log: its messages wait in its outbox until the composition moves
+//! them to `out` (at once, so the order in `out` is the order of the steps). Results flow
+//! between stages only through [`Companion`], which holds the latest ones for the reports.
 //!
 //! # One gyro sample through the stages
 //!
