@@ -17,7 +17,10 @@
 //! - [`profile`]: fault time profiles of seed 001 (step, pulse, oscillatory, ...).
 //! - [`disturbance`]: seeded band-limited bounded disturbance `‖r‖ ≤ σ` and gyro noise.
 //! - [`sim`]: the whole simulated vehicle: plant + actuators + faults + disturbance + sensor.
+//! - [`autopilot`]: the built-in SITL's scenario file and PI rate autopilot (its MAVLink face
+//!   is `mavftc_link::sitl_face`).
 
+pub mod autopilot;
 pub mod disturbance;
 pub mod fault;
 pub mod plant;
