@@ -3,8 +3,9 @@
 //!
 //! Input: bytes as they arrive (any split, several frames per datagram, garbage between).
 //! Output: decoded `(MavHeader, MavMessage)` of our dialect. Frames that fail are counted in
-//! [`FrameStats`] and logged at debug level; they never reach the caller. After a bad frame
-//! the parser resynchronises on the next start byte after the failed one.
+//! [`FrameStats`] and logged at debug level; they never reach the caller. After a CRC error or
+//! an unreadable header the parser resynchronises on the next start byte after the failed
+//! one; a well-formed frame of an unknown or undecodable message is skipped whole.
 
 use super::dialect::MavMessage;
 use mavlink_core::{MavHeader, MavlinkVersion, Message};
@@ -54,102 +55,153 @@ impl FrameParser {
     /// The next good frame, if a complete one is buffered.
     pub fn next_frame(&mut self) -> Option<(MavHeader, MavMessage, MavlinkVersion)> {
         loop {
-            let start = self.buf.iter().position(|&b| b == STX_V1 || b == STX_V2);
-            match start {
-                None => {
-                    self.stats.bytes_skipped += self.buf.len() as u64;
-                    self.buf.clear();
-                    return None;
-                }
-                Some(s) if s > 0 => {
-                    self.stats.bytes_skipped += s as u64;
-                    self.buf.drain(..s);
-                }
-                _ => {}
-            }
-            let v2 = self.buf[0] == STX_V2;
-            let hdr_len = if v2 { 10 } else { 6 };
-            if self.buf.len() < hdr_len {
+            if !self.sync() {
                 return None;
             }
-            let len = self.buf[1] as usize;
-            let signed = v2 && (self.buf[2] & 0x01) != 0;
-            if v2 && (self.buf[2] & !0x01) != 0 {
-                // Unknown incompatibility flag: the frame cannot be read; resync.
-                tracing::debug!(
-                    flags = self.buf[2],
-                    "MAVLink v2 frame with unknown incompat flags"
-                );
-                self.stats.malformed += 1;
-                self.buf.drain(..1);
-                continue;
-            }
-            let total = hdr_len + len + 2 + if signed { 13 } else { 0 };
-            if self.buf.len() < total {
-                if self.buf.len() > MAX_FRAME * 8 {
-                    // Never happens for valid input (total ≤ 280); bound memory anyway.
+            let layout = match self.layout() {
+                Extent::Incomplete => return None,
+                Extent::Resync => {
                     self.buf.drain(..1);
                     continue;
                 }
-                return None;
-            }
-            let (seq, sys, comp, id) = if v2 {
-                let b = &self.buf;
-                (b[4], b[5], b[6], u32::from_le_bytes([b[7], b[8], b[9], 0]))
-            } else {
-                let b = &self.buf;
-                (b[2], b[3], b[4], b[5] as u32)
+                Extent::Frame(l) => l,
             };
-            let payload = &self.buf[hdr_len..hdr_len + len];
-            let crc_rx = u16::from_le_bytes([self.buf[hdr_len + len], self.buf[hdr_len + len + 1]]);
-            let version = if v2 {
-                MavlinkVersion::V2
-            } else {
-                MavlinkVersion::V1
-            };
-            let extra = <MavMessage as Message>::extra_crc(id);
-            let crc = mavlink_core::calculate_crc(&self.buf[1..hdr_len + len], extra);
-            if crc != crc_rx {
-                if let Err(mavlink_core::error::ParserError::UnknownMessage { .. }) =
-                    MavMessage::parse(version, id, payload)
-                {
-                    tracing::debug!(id, "MAVLink frame with unknown message id");
-                    self.stats.unknown_ids += 1;
-                    // A well-formed frame of an unknown message: skip it whole.
-                    self.buf.drain(..total);
-                } else {
-                    tracing::debug!(id, "MAVLink frame with CRC error");
-                    self.stats.crc_errors += 1;
-                    self.buf.drain(..1);
-                }
-                continue;
-            }
-            match MavMessage::parse(version, id, payload) {
-                Ok(msg) => {
-                    self.stats.frames_ok += 1;
-                    self.buf.drain(..total);
-                    return Some((
-                        MavHeader {
-                            system_id: sys as u32,
-                            component_id: comp,
-                            sequence: seq,
-                        },
-                        msg,
-                        version,
-                    ));
-                }
-                Err(e) => {
-                    tracing::debug!(id, error = %e, "undecodable MAVLink payload");
-                    if matches!(e, mavlink_core::error::ParserError::UnknownMessage { .. }) {
-                        self.stats.unknown_ids += 1;
-                    } else {
-                        self.stats.malformed += 1;
-                    }
-                    self.buf.drain(..total);
-                }
+            if let Some(frame) = self.take(layout) {
+                return Some(frame);
             }
         }
     }
+
+    /// Drop the bytes before the first start byte (counted); false when none is buffered.
+    fn sync(&mut self) -> bool {
+        match self.buf.iter().position(|&b| b == STX_V1 || b == STX_V2) {
+            None => {
+                self.stats.bytes_skipped += self.buf.len() as u64;
+                self.buf.clear();
+                false
+            }
+            Some(s) => {
+                if s > 0 {
+                    self.stats.bytes_skipped += s as u64;
+                    self.buf.drain(..s);
+                }
+                true
+            }
+        }
+    }
+
+    /// The extent of the frame starting at `buf[0]` (a start byte).
+    fn layout(&mut self) -> Extent {
+        let v2 = self.buf[0] == STX_V2;
+        let hdr_len = if v2 { 10 } else { 6 };
+        if self.buf.len() < hdr_len {
+            return Extent::Incomplete;
+        }
+        let len = self.buf[1] as usize;
+        let signed = v2 && (self.buf[2] & 0x01) != 0;
+        if v2 && (self.buf[2] & !0x01) != 0 {
+            // Unknown incompatibility flag: the frame cannot be read; resync.
+            tracing::debug!(
+                flags = self.buf[2],
+                "MAVLink v2 frame with unknown incompat flags"
+            );
+            self.stats.malformed += 1;
+            return Extent::Resync;
+        }
+        let total = hdr_len + len + 2 + if signed { 13 } else { 0 };
+        if self.buf.len() < total {
+            if self.buf.len() > MAX_FRAME * 8 {
+                // Never happens for valid input (total ≤ 280); bound memory anyway.
+                return Extent::Resync;
+            }
+            return Extent::Incomplete;
+        }
+        Extent::Frame(Layout {
+            v2,
+            hdr_len,
+            len,
+            total,
+        })
+    }
+
+    /// Check and decode the complete frame `l` at the buffer's start and consume it (or only
+    /// its start byte after a CRC error); `None` when it is not a good frame.
+    fn take(&mut self, l: Layout) -> Option<(MavHeader, MavMessage, MavlinkVersion)> {
+        let b = &self.buf;
+        let (seq, sys, comp, id) = if l.v2 {
+            (b[4], b[5], b[6], u32::from_le_bytes([b[7], b[8], b[9], 0]))
+        } else {
+            (b[2], b[3], b[4], b[5] as u32)
+        };
+        let end = l.hdr_len + l.len;
+        let payload = &b[l.hdr_len..end];
+        let crc_rx = u16::from_le_bytes([b[end], b[end + 1]]);
+        let version = if l.v2 {
+            MavlinkVersion::V2
+        } else {
+            MavlinkVersion::V1
+        };
+        let extra = <MavMessage as Message>::extra_crc(id);
+        let crc = mavlink_core::calculate_crc(&b[1..end], extra);
+        let parsed = MavMessage::parse(version, id, payload);
+        let unknown = matches!(
+            parsed,
+            Err(mavlink_core::error::ParserError::UnknownMessage { .. })
+        );
+        if crc != crc_rx {
+            if unknown {
+                tracing::debug!(id, "MAVLink frame with unknown message id");
+                self.stats.unknown_ids += 1;
+                // A well-formed frame of an unknown message: skip it whole.
+                self.buf.drain(..l.total);
+            } else {
+                tracing::debug!(id, "MAVLink frame with CRC error");
+                self.stats.crc_errors += 1;
+                self.buf.drain(..1);
+            }
+            return None;
+        }
+        self.buf.drain(..l.total);
+        match parsed {
+            Ok(msg) => {
+                self.stats.frames_ok += 1;
+                let header = MavHeader {
+                    system_id: sys as u32,
+                    component_id: comp,
+                    sequence: seq,
+                };
+                Some((header, msg, version))
+            }
+            Err(e) => {
+                tracing::debug!(id, error = %e, "undecodable MAVLink payload");
+                if unknown {
+                    self.stats.unknown_ids += 1;
+                } else {
+                    self.stats.malformed += 1;
+                }
+                None
+            }
+        }
+    }
+}
+
+/// Where a frame starting at the buffer's start ends.
+enum Extent {
+    /// More bytes are needed.
+    Incomplete,
+    /// Not a readable frame: drop its start byte and search again.
+    Resync,
+    Frame(Layout),
+}
+
+/// A complete frame's layout: version, header and payload lengths, total bytes (with CRC
+/// and signature).
+#[derive(Clone, Copy)]
+struct Layout {
+    v2: bool,
+    hdr_len: usize,
+    len: usize,
+    total: usize,
 }
 
 /// Serialise one message as a MAVLink 2 frame.
@@ -188,6 +240,15 @@ mod tests {
         v
     }
 
+    /// Every good frame buffered in `p`.
+    fn count_frames(p: &mut FrameParser) -> usize {
+        let mut got = 0;
+        while p.next_frame().is_some() {
+            got += 1;
+        }
+        got
+    }
+
     #[test]
     fn byte_by_byte_and_garbage() {
         let mut p = FrameParser::new();
@@ -214,10 +275,7 @@ mod tests {
         bad[n - 1] ^= 0xFF;
         p.push(&bad);
         p.push(&frame(&hb()));
-        let mut got = 0;
-        while p.next_frame().is_some() {
-            got += 1;
-        }
+        let got = count_frames(&mut p);
         assert_eq!(got, 1);
         assert_eq!(p.stats.crc_errors, 1);
     }
@@ -230,10 +288,7 @@ mod tests {
         let mut p = FrameParser::new();
         p.push(&f);
         p.push(&frame(&hb()));
-        let mut got = 0;
-        while p.next_frame().is_some() {
-            got += 1;
-        }
+        let got = count_frames(&mut p);
         assert_eq!(got, 1);
         assert_eq!(p.stats.unknown_ids, 1);
     }

@@ -76,13 +76,18 @@ impl std::str::FromStr for Address {
     }
 }
 
+/// A UDP socket with the peers it sends to.
+struct Udp {
+    sock: UdpSocket,
+    peers: Vec<SocketAddr>,
+    /// `udpout`: only the target is a peer.
+    fixed: bool,
+    /// Sender of the last datagram received.
+    last_from: Option<SocketAddr>,
+}
+
 enum Kind {
-    Udp {
-        sock: UdpSocket,
-        peers: Vec<SocketAddr>,
-        fixed: bool,
-        last_from: Option<SocketAddr>,
-    },
+    Udp(Udp),
     TcpIn {
         listener: TcpListener,
         stream: Option<TcpStream>,
@@ -106,12 +111,12 @@ impl Link {
     /// Open the address (binds, listens or connects; a `tcpin` link accepts lazily).
     pub async fn open(addr: &Address) -> io::Result<Self> {
         let kind = match addr {
-            Address::UdpIn(a) => Kind::Udp {
+            Address::UdpIn(a) => Kind::Udp(Udp {
                 sock: UdpSocket::bind(a).await?,
                 peers: Vec::new(),
                 fixed: false,
                 last_from: None,
-            },
+            }),
             Address::UdpOut(a) => {
                 let target: SocketAddr =
                     tokio::net::lookup_host(a).await?.next().ok_or_else(|| {
@@ -122,12 +127,12 @@ impl Link {
                 } else {
                     "[::]:0"
                 };
-                Kind::Udp {
+                Kind::Udp(Udp {
                     sock: UdpSocket::bind(bind).await?,
                     peers: vec![target],
                     fixed: true,
                     last_from: None,
-                }
+                })
             }
             Address::TcpIn(a) => Kind::TcpIn {
                 listener: TcpListener::bind(a).await?,
@@ -153,7 +158,7 @@ impl Link {
     /// Local socket address (UDP/TCP), for tests that bind port 0.
     pub fn local_addr(&self) -> Option<SocketAddr> {
         match &self.kind {
-            Kind::Udp { sock, .. } => sock.local_addr().ok(),
+            Kind::Udp(u) => u.sock.local_addr().ok(),
             Kind::TcpIn { listener, .. } => listener.local_addr().ok(),
             Kind::TcpOut { stream } => stream.local_addr().ok(),
             Kind::Serial { .. } => None,
@@ -164,14 +169,9 @@ impl Link {
     /// `tcpin` link then waits for the next client on the following call.
     pub async fn recv(&mut self, buf: &mut [u8]) -> io::Result<usize> {
         match &mut self.kind {
-            Kind::Udp {
-                sock,
-                peers,
-                fixed,
-                last_from,
-            } => loop {
-                let (n, from) = sock.recv_from(buf).await?;
-                if accept_peer(peers, *fixed, last_from, from) {
+            Kind::Udp(u) => loop {
+                let (n, from) = u.sock.recv_from(buf).await?;
+                if u.accept_peer(from) {
                     return Ok(n);
                 }
             },
@@ -202,18 +202,13 @@ impl Link {
     /// recorded as in `recv`.
     pub fn try_recv(&mut self, buf: &mut [u8]) -> io::Result<Option<usize>> {
         match &mut self.kind {
-            Kind::Udp {
-                sock,
-                peers,
-                fixed,
-                last_from,
-            } => loop {
-                let (n, from) = match sock.try_recv_from(buf) {
+            Kind::Udp(u) => loop {
+                let (n, from) = match u.sock.try_recv_from(buf) {
                     Ok(v) => v,
                     Err(e) if e.kind() == io::ErrorKind::WouldBlock => return Ok(None),
                     Err(e) => return Err(e),
                 };
-                if accept_peer(peers, *fixed, last_from, from) {
+                if u.accept_peer(from) {
                     return Ok(Some(n));
                 }
             },
@@ -236,7 +231,7 @@ impl Link {
     pub fn udp_fd(&self) -> Option<std::os::fd::RawFd> {
         use std::os::fd::AsRawFd;
         match &self.kind {
-            Kind::Udp { sock, .. } => Some(sock.as_raw_fd()),
+            Kind::Udp(u) => Some(u.sock.as_raw_fd()),
             _ => None,
         }
     }
@@ -252,16 +247,12 @@ impl Link {
     /// udpin only: send bytes to every peer except the sender of the last datagram
     /// (MAVLink routing between a GCS and a companion on one port, as autopilots forward).
     pub async fn forward_to_others(&mut self, bytes: &[u8]) -> io::Result<()> {
-        if let Kind::Udp {
-            sock,
-            peers,
-            fixed: false,
-            last_from,
-        } = &mut self.kind
-        {
-            for p in peers.iter() {
-                if Some(*p) != *last_from {
-                    sock.send_to(bytes, *p).await?;
+        if let Kind::Udp(u) = &mut self.kind {
+            if !u.fixed {
+                for p in u.peers.iter() {
+                    if Some(*p) != u.last_from {
+                        u.sock.send_to(bytes, *p).await?;
+                    }
                 }
             }
         }
@@ -272,12 +263,12 @@ impl Link {
     /// are dropped and counted in `unsent_no_peer`.
     pub async fn send(&mut self, bytes: &[u8]) -> io::Result<()> {
         match &mut self.kind {
-            Kind::Udp { sock, peers, .. } => {
-                if peers.is_empty() {
+            Kind::Udp(u) => {
+                if u.peers.is_empty() {
                     self.unsent_no_peer += bytes.len() as u64;
                 }
-                for p in peers.iter() {
-                    sock.send_to(bytes, *p).await?;
+                for p in u.peers.iter() {
+                    u.sock.send_to(bytes, *p).await?;
                 }
                 Ok(())
             }
@@ -294,25 +285,22 @@ impl Link {
     }
 }
 
-/// Record the sender of a UDP datagram: `udpout` (`fixed`) accepts only its target;
-/// `udpin` learns up to 16 peers (the oldest is forgotten). Returns whether to accept it.
-fn accept_peer(
-    peers: &mut Vec<SocketAddr>,
-    fixed: bool,
-    last_from: &mut Option<SocketAddr>,
-    from: SocketAddr,
-) -> bool {
-    *last_from = Some(from);
-    if fixed {
-        return peers.contains(&from);
-    }
-    if !peers.contains(&from) {
-        if peers.len() >= 16 {
-            peers.remove(0);
+impl Udp {
+    /// Record the sender of a datagram: `udpout` (`fixed`) accepts only its target; `udpin`
+    /// learns up to 16 peers (the oldest is forgotten). Returns whether to accept it.
+    fn accept_peer(&mut self, from: SocketAddr) -> bool {
+        self.last_from = Some(from);
+        if self.fixed {
+            return self.peers.contains(&from);
         }
-        peers.push(from);
+        if !self.peers.contains(&from) {
+            if self.peers.len() >= 16 {
+                self.peers.remove(0);
+            }
+            self.peers.push(from);
+        }
+        true
     }
-    true
 }
 
 /// Block the calling thread until `fd` is readable or `timeout` has passed (nanosecond
