@@ -331,12 +331,12 @@ fn ftc_status(mode: OutputMode, s: &Snapshot) -> MavMessage {
     if s.stale {
         fl |= flags::TELEMETRY_LOSS;
     }
-    let output_mode = match (mode, s.stale) {
-        (OutputMode::Monitor, _) => 0,
-        (_, true) => 3,
-        (OutputMode::Rates, false) => 1,
-        (OutputMode::Attitude, false) => 2,
-    };
+    let output_mode = mapping::output_mode(match (mode, s.stale) {
+        (OutputMode::Monitor, _) => mapping::OutputModeCode::Monitor,
+        (_, true) => mapping::OutputModeCode::Inhibited,
+        (OutputMode::Rates, false) => mapping::OutputModeCode::Rates,
+        (OutputMode::Attitude, false) => mapping::OutputModeCode::Attitude,
+    });
     let blamed = match d.element {
         Some(Element::Surface(i)) => i as i8,
         Some(Element::Gyro(a)) => 8 + a as i8,
@@ -364,14 +364,7 @@ fn actuator_health(n: usize, s: &Snapshot) -> MavMessage {
         eff[j] = d.effectiveness[j];
         stuck[j] = d.stuck_rad[j];
         if d.element == Some(Element::Surface(j)) {
-            hf[j] |= 32 | 1;
-            hf[j] |= match d.class {
-                Some(FaultClass::Stuck) => 2,
-                Some(FaultClass::HardOver) => 4,
-                Some(FaultClass::Float) => 8,
-                Some(FaultClass::LossOfEffectiveness) => 16,
-                _ => 0,
-            };
+            hf[j] |= mapping::blamed_surface_health(d.class);
         }
     }
     mapping::actuator_health(&mapping::ActuatorHealth {
@@ -385,15 +378,11 @@ fn actuator_health(n: usize, s: &Snapshot) -> MavMessage {
 
 fn sensor_health(s: &Snapshot) -> MavMessage {
     let d = &s.diag;
-    let mut sf = 0u16;
-    for a in 0..3 {
-        if d.element == Some(Element::Gyro(a)) {
-            sf |= 1 << a;
-        }
-    }
-    if s.stale {
-        sf |= 32;
-    }
+    let blamed_axis = match d.element {
+        Some(Element::Gyro(a)) if a < 3 => Some(a),
+        _ => None,
+    };
+    let sf = mapping::sensor_flags(blamed_axis, s.stale);
     mapping::sensor_health(&mapping::SensorHealth {
         time_us: s.t_us,
         gyro_bias_rad_s: d.gyro_bias_rad_s,
