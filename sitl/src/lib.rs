@@ -1,6 +1,7 @@
 //! # mavftc-sitl — pure simulator physics for mavftc
 //!
 //! Depends on `mavftc-core` (airframe, servo model, kinematics); the core never depends on it.
+//! May not import tokio, MAVLink, the link or the arena (its manifest has none of them).
 //!
 //! Everything here is deterministic, allocation-free per step, and knows nothing of clocks,
 //! sockets or MAVLink. Time is passed in as `dt_s`; randomness comes only from seeded RNGs.

@@ -1,15 +1,14 @@
 //! # mavftc-link — the MAVLink edge
 //!
 //! Owns: the generated [`dialect`] (codegen in `build.rs` from `dialect/*.xml`), byte
-//! [`frame`]s, [`transport`]s chosen by an address string, the domain [`mapping`] (the only
-//! module that names dialect message types besides the framer), the [`companion`], the
-//! process runners ([`run`]), the SITL's MAVLink face ([`sitl_face`]), the parameter file
-//! ([`config`]) and the hot path's [`latency`] histogram. Depends on `mavftc-core` and
-//! `mavftc-sitl`; may not import the arena.
+//! [`frame`]s, [`transport`]s chosen by an address string, the domain [`mapping`] (with the
+//! framer and the SITL face, the only code that names dialect types; see [`dialect`]), the
+//! [`companion`] pipeline, the process runners ([`run`]), the SITL's MAVLink face
+//! ([`sitl_face`]), the parameter file ([`config`]) and the hot path's [`latency`] histogram.
 //!
-//! MAVLink edge: the generated [`dialect`], byte [`frame`]s, [`transport`]s chosen by an
-//! address string, the domain [`mapping`], the [`companion`] loop, the SITL's autopilot face and
-//! the hot path's [`latency`] histogram.
+//! Depends on `mavftc-core` and `mavftc-sitl`; may not import the arena (the dependency graph
+//! enforces it: the arena depends on this crate).
+
 pub mod companion;
 pub mod config;
 pub mod dialect;
