@@ -57,7 +57,7 @@ pub(super) async fn fly(
     o: &DemoOptions,
     mode: OutputMode,
     label: &str,
-) -> anyhow::Result<Flight> {
+) -> Result<Flight, super::DemoError> {
     // Port 0 is not possible for the companion's udpout, so pick a free port first.
     let port = if o.port == 0 {
         free_udp_port()?
@@ -114,7 +114,7 @@ pub(super) async fn fly(
     })
 }
 
-fn free_udp_port() -> anyhow::Result<u16> {
-    let s = std::net::UdpSocket::bind("127.0.0.1:0")?;
-    Ok(s.local_addr()?.port())
+fn free_udp_port() -> Result<u16, super::DemoError> {
+    let s = std::net::UdpSocket::bind("127.0.0.1:0").map_err(super::DemoError::Port)?;
+    Ok(s.local_addr().map_err(super::DemoError::Port)?.port())
 }

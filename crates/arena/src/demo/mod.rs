@@ -44,15 +44,32 @@ pub struct DemoOptions {
     pub quiet: bool,
 }
 
+/// Why the demo stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum DemoError {
+    #[error("{0}: {1}")]
+    Io(std::path::PathBuf, std::io::Error),
+    #[error("free UDP port: {0}")]
+    Port(std::io::Error),
+    #[error(transparent)]
+    Address(#[from] mavftc_link::transport::AddressError),
+    #[error(transparent)]
+    Run(#[from] mavftc_link::run::RunError),
+    #[error("report: {0}")]
+    Json(#[from] serde_json::Error),
+    #[error("plot: {0}")]
+    Plot(crate::plot::PlotError),
+}
+
 /// Run the demo and write the report and plots into `o.out`.
 pub async fn run(
     af: &Airframe,
     cfg: &Config,
     scenario: &Scenario,
     o: &DemoOptions,
-) -> anyhow::Result<DemoReport> {
+) -> Result<DemoReport, DemoError> {
     let t0 = std::time::Instant::now();
-    std::fs::create_dir_all(&o.out)?;
+    std::fs::create_dir_all(&o.out).map_err(|e| DemoError::Io(o.out.clone(), e))?;
     let own = fly(
         af,
         cfg,
@@ -87,16 +104,15 @@ pub async fn run(
         false_alarms_before_first_fault: false_alarms,
         wall_time_s: t0.elapsed().as_secs_f64(),
     };
-    std::fs::write(
-        o.out.join("demo_report.json"),
-        serde_json::to_string_pretty(&report)?,
-    )?;
+    let json = o.out.join("demo_report.json");
+    std::fs::write(&json, serde_json::to_string_pretty(&report)?)
+        .map_err(|e| DemoError::Io(json, e))?;
     tracking_plot(&o.out, &own, &ftc)?;
     Ok(report)
 }
 
 /// `demo_tracking.svg`: the body-rate tracking error per axis (rad/s) of both flights.
-fn tracking_plot(out: &Path, own: &Flight, ftc: &Flight) -> anyhow::Result<()> {
+fn tracking_plot(out: &Path, own: &Flight, ftc: &Flight) -> Result<(), DemoError> {
     let err = |i: usize| move |r: &(f64, Vec3, Vec3, u8)| (r.0, r.1[i] - r.2[i]);
     let panels = per_axis(|i| {
         Panel::new(
@@ -111,8 +127,7 @@ fn tracking_plot(out: &Path, own: &Flight, ftc: &Flight) -> anyhow::Result<()> {
             ],
         )
     });
-    write_svg(&out.join("demo_tracking.svg"), "t (s)", &panels)
-        .map_err(|e| anyhow::anyhow!("plot: {e}"))
+    write_svg(&out.join("demo_tracking.svg"), "t (s)", &panels).map_err(DemoError::Plot)
 }
 
 /// Print the report.

@@ -31,6 +31,19 @@ use super::frame::FrameStats;
 use super::latency::LatencySummary;
 use std::sync::atomic::{AtomicU64, AtomicU8};
 
+/// Why a loop could not start (once running, a loop ends only on shutdown or, for the SITL,
+/// at the end of its simulated time; link errors on the way are counted, not fatal).
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    #[error("opening {addr:?}: {source}")]
+    Open {
+        addr: super::transport::Address,
+        source: std::io::Error,
+    },
+    #[error(transparent)]
+    Companion(#[from] super::companion::CompanionError),
+}
+
 /// Live values for a status line, shared with the caller.
 #[derive(Debug, Default)]
 pub struct Live {

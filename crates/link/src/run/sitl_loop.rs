@@ -237,10 +237,11 @@ pub async fn run_sitl(
     duration_s: Option<f64>,
     live: Option<Arc<Live>>,
     shutdown: impl Future<Output = ()>,
-) -> anyhow::Result<(SitlSummary, SitlAutopilot)> {
-    let link = Link::open(addr)
-        .await
-        .map_err(|e| anyhow::anyhow!("opening {addr:?}: {e}"))?;
+) -> Result<(SitlSummary, SitlAutopilot), super::RunError> {
+    let link = Link::open(addr).await.map_err(|source| super::RunError::Open {
+        addr: addr.clone(),
+        source,
+    })?;
     let mut e = Edge::new(link, SitlAutopilot::new(af, opts));
     tokio::pin!(shutdown);
     let end = duration_s.unwrap_or(f64::INFINITY);
