@@ -83,7 +83,10 @@ fn step_does_not_allocate() {
         step(k);
     }
     let before = ALLOCS.load(Ordering::Relaxed);
-    assert!(before > 0, "the counter must see the set-up's allocations on this thread");
+    assert!(
+        before > 0,
+        "the counter must see the set-up's allocations on this thread"
+    );
     for k in 10..5000 {
         step(k);
     }

@@ -180,10 +180,12 @@ pub async fn run_companion(
     live: Option<Arc<Live>>,
     shutdown: impl Future<Output = ()>,
 ) -> Result<RunSummary, super::RunError> {
-    let link = Link::open(addr).await.map_err(|source| super::RunError::Open {
-        addr: addr.clone(),
-        source,
-    })?;
+    let link = Link::open(addr)
+        .await
+        .map_err(|source| super::RunError::Open {
+            addr: addr.clone(),
+            source,
+        })?;
     let mut e = Edge::new(link, Companion::new(airframe, cfg, mode)?);
     let mut tick = tokio::time::interval(Duration::from_millis(10));
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);

@@ -238,10 +238,12 @@ pub async fn run_sitl(
     live: Option<Arc<Live>>,
     shutdown: impl Future<Output = ()>,
 ) -> Result<(SitlSummary, SitlAutopilot), super::RunError> {
-    let link = Link::open(addr).await.map_err(|source| super::RunError::Open {
-        addr: addr.clone(),
-        source,
-    })?;
+    let link = Link::open(addr)
+        .await
+        .map_err(|source| super::RunError::Open {
+            addr: addr.clone(),
+            source,
+        })?;
     let mut e = Edge::new(link, SitlAutopilot::new(af, opts));
     tokio::pin!(shutdown);
     let end = duration_s.unwrap_or(f64::INFINITY);
