@@ -75,29 +75,33 @@ mod tests {
 
     #[test]
     fn flag_values_agree_with_the_dialect() {
+        // The core's domain flags (it cannot name the dialect) must be the wire's bits, every one.
+        use d::FtcFaultFlags as F;
         use mavftc_core::diagnose::flags as f;
-        assert_eq!(
-            d::FtcFaultFlags::FTC_FAULT_FLAGS_ACTUATOR.bits(),
-            f::ACTUATOR
-        );
-        assert_eq!(d::FtcFaultFlags::FTC_FAULT_FLAGS_STUCK.bits(), f::STUCK);
-        assert_eq!(
-            d::FtcFaultFlags::FTC_FAULT_FLAGS_GYRO_BIAS.bits(),
-            f::GYRO_BIAS
-        );
-        assert_eq!(
-            d::FtcFaultFlags::FTC_FAULT_FLAGS_ADDITIVE.bits(),
-            f::ADDITIVE
-        );
-        assert_eq!(
-            d::FtcFaultFlags::FTC_FAULT_FLAGS_TELEMETRY_LOSS.bits(),
-            f::TELEMETRY_LOSS
-        );
-        assert_eq!(
-            d::FtcFaultFlags::FTC_FAULT_FLAGS_AUTHORITY_EXCEEDED.bits(),
-            f::AUTHORITY_EXCEEDED
-        );
-        assert_eq!(d::FtcFaultFlags::all().bits(), 8191);
+        let pairs = [
+            (F::FTC_FAULT_FLAGS_ACTUATOR, f::ACTUATOR),
+            (F::FTC_FAULT_FLAGS_GYRO, f::GYRO),
+            (F::FTC_FAULT_FLAGS_STUCK, f::STUCK),
+            (F::FTC_FAULT_FLAGS_HARDOVER, f::HARDOVER),
+            (F::FTC_FAULT_FLAGS_FLOAT, f::FLOAT),
+            (
+                F::FTC_FAULT_FLAGS_LOSS_OF_EFFECTIVENESS,
+                f::LOSS_OF_EFFECTIVENESS,
+            ),
+            (F::FTC_FAULT_FLAGS_GYRO_BIAS, f::GYRO_BIAS),
+            (F::FTC_FAULT_FLAGS_GYRO_DRIFT, f::GYRO_DRIFT),
+            (F::FTC_FAULT_FLAGS_GYRO_STUCK, f::GYRO_STUCK),
+            (F::FTC_FAULT_FLAGS_GYRO_NOISE, f::GYRO_NOISE),
+            (F::FTC_FAULT_FLAGS_ADDITIVE, f::ADDITIVE),
+            (F::FTC_FAULT_FLAGS_TELEMETRY_LOSS, f::TELEMETRY_LOSS),
+            (F::FTC_FAULT_FLAGS_AUTHORITY_EXCEEDED, f::AUTHORITY_EXCEEDED),
+        ];
+        let mut all = 0;
+        for (wire, domain) in pairs {
+            assert_eq!(wire.bits(), domain, "{wire:?}");
+            all |= domain;
+        }
+        assert_eq!(F::all().bits(), all, "a dialect flag without a domain flag");
     }
 
     #[test]
