@@ -1,10 +1,23 @@
-//! Parameter specs and the numerical core's parameter sets (observer, FTC).
+//! Parameter specs, the declaration macro and the numerical core's parameter sets.
 //!
-//! A [`ParamSpec`] names one tunable (`section.key`), its unit, its inclusive range and a doc
-//! line; the parameter file loader validates every value against it at start-up.
+//! Inputs: none (plain data, loaded from the parameter file by `mavftc-link`'s `config`).
+//! Outputs: [`ParamSpec`] (one tunable: `section.key`, unit, inclusive range, doc line),
+//! [`ParamValue`] and [`check_range`] (the range check every spec implies), [`ParamError`],
+//! the [`param_set!`](crate::param_set) macro that declares a section from one entry per
+//! parameter ([`declare`]), and the observer ([`RbfParams`], `[observer]`) and FTC
+//! ([`FtcParams`], `[ftc]`) sections. Units are given per parameter (SI; rad, s).
+//!
+//! Contract: each section's type owns its specs (`Type::SPECS`) and its checks
+//! (`Type::validate`); the parameter file loader only gathers them. Ranges apply to every
+//! element of an array; a bool counts as 0/1; named choices (enums) carry a nominal `0..1`
+//! range that is printed but holds no number to check.
+
+pub mod declare;
 
 use crate::Mat3;
 use serde::{Deserialize, Serialize};
+
+pub use crate::param_set;
 
 /// Description of one parameter.
 #[derive(Debug, Clone, Copy)]
@@ -32,6 +45,86 @@ macro_rules! p {
     };
 }
 
+/// A parameter value refused by its spec or by a cross-field rule.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("parameter `{name}`: {reason}")]
+pub struct ParamError {
+    /// `section.key`.
+    pub name: &'static str,
+    pub reason: String,
+}
+
+impl ParamError {
+    /// The key without its section.
+    pub fn key(&self) -> &'static str {
+        let name: &'static str = self.name;
+        name.split_once('.').map_or(name, |(_, k)| k)
+    }
+}
+
+/// A value a parameter can hold, seen as the numbers its range applies to.
+pub trait ParamValue {
+    /// Calls `f` on every number held (row-major for arrays; a bool as 0/1), stopping at the
+    /// first error. A named choice (enum) holds none: the default does nothing.
+    fn try_each_number<E>(&self, f: &mut dyn FnMut(f64) -> Result<(), E>) -> Result<(), E> {
+        let _ = f;
+        Ok(())
+    }
+}
+
+impl ParamValue for f64 {
+    fn try_each_number<E>(&self, f: &mut dyn FnMut(f64) -> Result<(), E>) -> Result<(), E> {
+        f(*self)
+    }
+}
+
+impl ParamValue for u8 {
+    fn try_each_number<E>(&self, f: &mut dyn FnMut(f64) -> Result<(), E>) -> Result<(), E> {
+        f(*self as f64)
+    }
+}
+
+impl ParamValue for usize {
+    fn try_each_number<E>(&self, f: &mut dyn FnMut(f64) -> Result<(), E>) -> Result<(), E> {
+        f(*self as f64)
+    }
+}
+
+impl ParamValue for bool {
+    fn try_each_number<E>(&self, f: &mut dyn FnMut(f64) -> Result<(), E>) -> Result<(), E> {
+        f(if *self { 1.0 } else { 0.0 })
+    }
+}
+
+impl<T: ParamValue, const N: usize> ParamValue for [T; N] {
+    fn try_each_number<E>(&self, f: &mut dyn FnMut(f64) -> Result<(), E>) -> Result<(), E> {
+        self.iter().try_for_each(|x| x.try_each_number(&mut *f))
+    }
+}
+
+impl ParamValue for AllocatorKind {}
+impl ParamValue for crate::build::EstimatorKind {}
+impl ParamValue for crate::build::DiagnoserKind {}
+
+/// Every number of `value` finite and inside `spec`'s inclusive range.
+pub fn check_range(spec: &'static ParamSpec, value: &impl ParamValue) -> Result<(), ParamError> {
+    value.try_each_number(&mut |x| {
+        if !x.is_finite() {
+            return Err(ParamError {
+                name: spec.name,
+                reason: format!("must be finite, got {x}"),
+            });
+        }
+        if x < spec.min || x > spec.max {
+            return Err(ParamError {
+                name: spec.name,
+                reason: format!("{x} {} is outside [{}, {}]", spec.unit, spec.min, spec.max),
+            });
+        }
+        Ok(())
+    })
+}
+
 /// `k m`, element by element (for constants derived from other constants).
 const fn scaled(m: [[f64; 3]; 3], k: f64) -> [[f64; 3]; 3] {
     let mut out = [[0.0; 3]; 3];
@@ -47,17 +140,41 @@ const fn scaled(m: [[f64; 3]; 3], k: f64) -> [[f64; 3]; 3] {
     out
 }
 
-/// RBF adaptive observer parameters (seed 000 eqs. 9-19).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RbfParams {
-    pub grid_per_axis: usize,
-    pub centre_span_rad_s: f64,
-    pub width_rad_s: f64,
-    pub gamma: f64,
-    pub weight_bound: f64,
-    pub p_matrix: [[f64; 3]; 3],
-    pub q_lyapunov: [[f64; 3]; 3],
+/// Symmetric (to 1e-12 relative) and positive definite (Cholesky succeeds).
+fn is_spd(m: &Mat3) -> bool {
+    (m - m.transpose()).norm() <= 1e-12 * m.norm() && m.cholesky().is_some()
+}
+
+param_set! {
+    /// RBF adaptive observer parameters (seed 000 eqs. 9-19): the `[observer]` section.
+    ///
+    /// Defaults: the paper's P; Qₗ = 100 P, which damps the weight loop at γ = 10 (the
+    /// paper's Qₗ leaves it almost undamped, see `estimate::rbf`); N = 27 nodes on a 3×3×3 grid
+    /// over ±0.5 rad/s with width 1 rad/s (every node active for residuals inside ±0.5 rad/s);
+    /// M_w = 100, a bound that only catches divergence; γ = 10 instead of the paper's 0.01, so
+    /// that f̂ follows the §5 fault. The measurements behind γ and Qₗ, with the commands that
+    /// rerun them, are in `docs/notes-params.md`.
+    ///
+    /// `validate`: ranges, then P and Qₗ symmetric positive definite, then `grid_per_axis ≥ 1`.
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct RbfParams in "observer"
+        validate: [Self::check_ranges, Self::rules] -> ParamError
+    {
+        grid_per_axis: usize = 3, "-", [1, 7],
+            "RBF centres per residual axis; N = grid³ nodes (paper: not given)";
+        centre_span_rad_s: f64 = 0.5, "rad/s", [0.0, 100.0],
+            "RBF centres span [-span, span] on each residual axis";
+        width_rad_s: f64 = 1.0, "rad/s", [1e-6, 1e3],
+            "RBF width ζ (same for every node); must be > 0";
+        gamma: f64 = 10.0, "-", [1e-9, 1e6],
+            "RBF weight adaptation gain γ (paper: 0.01)";
+        weight_bound: f64 = 100.0, "-", [1e-6, 1e9],
+            "projection bound M_w on ‖Ŵ‖_F (M_w ≥ ‖Ŵ(0)‖ = 0)";
+        p_matrix: [[f64; 3]; 3] = Self::PAPER_P, "-", [-1e6, 1e6],
+            "Lyapunov matrix P (symmetric positive definite; paper values)";
+        q_lyapunov: [[f64; 3]; 3] = Self::DEFAULT_QL, "-", [-1e6, 1e6],
+            "Lyapunov matrix Qₗ (symmetric positive definite; default 100 P, paper: [[300,20,10],[20,60,0],[10,0,300]])";
+    }
 }
 
 impl RbfParams {
@@ -66,7 +183,7 @@ impl RbfParams {
     /// The paper's Qₗ.
     pub const PAPER_QL: [[f64; 3]; 3] =
         [[300.0, 20.0, 10.0], [20.0, 60.0, 0.0], [10.0, 0.0, 300.0]];
-    /// The default Qₗ = 100 P (see [`RbfParams::default`]).
+    /// The default Qₗ = 100 P (see [`RbfParams`]).
     pub const DEFAULT_QL: [[f64; 3]; 3] = scaled(Self::PAPER_P, 100.0);
     /// The paper's γ.
     pub const PAPER_GAMMA: f64 = 0.01;
@@ -92,43 +209,29 @@ impl RbfParams {
     pub fn nodes(&self) -> usize {
         self.grid_per_axis.pow(3)
     }
-}
 
-impl Default for RbfParams {
-    /// Defaults: the paper's P; Qₗ = 100 P (below); N = 27 nodes on a 3×3×3 grid over ±0.5 rad/s with
-    /// width 1 rad/s (residuals stay well inside ±0.5 rad/s, so every node is active and the
-    /// network behaves as a smooth adaptive approximator around e_m = 0);
-    /// M_w = 100 (‖Ŵ‖ needed for |f| ≈ 3 rad/s² with these nodes is ≈ 1; the bound only
-    /// catches divergence).
-    ///
-    /// γ differs from the paper (0.01 → 10). With γ = 0.01 the weight loop is far slower than
-    /// the 2 rad/s fault of §5 and f̂ lags it (fault RMSE ≈ 0.5-0.65 rad/s², see the README's
-    /// reproduction table, which reports both settings). The fault RMSE falls as γ grows
-    /// (0.20 at γ = 2, ≈ 0.10 at γ = 8, 0.09 at γ = 50, where f̂ follows f + r and the error is
-    /// the disturbance's own RMS: the observer cannot tell r from f). γ = 10 meets the 0.15
-    /// target with margin while amplifying gyro noise less than larger values; it holds across
-    /// seeds and for dt up to 4 ms. Measured with
-    /// `mavftc reproduce cao2019 --json --set observer.gamma=G`.
-    ///
-    /// Qₗ differs from the paper (`PAPER_QL`) for the same reason: at γ = 10 the paper's Qₗ
-    /// leaves the weight loop almost undamped (damping ratio 0.004-0.02 at ≈ 12 Hz; see
-    /// `estimate::rbf`), and f̂ rings on gyro noise and model mismatch. `Qₗ = 100 P` solves
-    /// eq. 11 with H = ½ P⁻¹ Qₗ = 50 I (damping ratio ≈ 0.3-0.4). Measured on the arena
-    /// (`mavftc bench --suite full`, figures in the README): the two false alarms of the
-    /// paper's Qₗ in 100 nominal hours go to 0 and isolation rises; the reproduction keeps
-    /// fault RMSE ≤ 0.1 rad/s² with a smaller (still ≥ 60) tracking ratio. The seed-000 ball
-    /// r0 = 2 λmax(P)/λmin(Qₗ) σ shrinks with it (0.41 → 0.006 rad/s at σ = 0.2), which is
-    /// why the diagnosis adds `diagnosis.ball_noise_rad_s` to it.
-    fn default() -> Self {
-        Self {
-            grid_per_axis: 3,
-            centre_span_rad_s: 0.5,
-            width_rad_s: 1.0,
-            gamma: 10.0,
-            weight_bound: 100.0,
-            p_matrix: Self::PAPER_P,
-            q_lyapunov: Self::DEFAULT_QL,
+    /// Cross-field rules: P and Qₗ symmetric positive definite, at least one node per axis.
+    pub fn rules(&self) -> Result<(), ParamError> {
+        let refuse = |name: &'static str, reason: &str| ParamError {
+            name,
+            reason: reason.into(),
+        };
+        if !is_spd(&self.p_matrix()) {
+            return Err(refuse(
+                "observer.p_matrix",
+                "must be symmetric positive definite",
+            ));
         }
+        if !is_spd(&self.q_lyapunov()) {
+            return Err(refuse(
+                "observer.q_lyapunov",
+                "must be symmetric positive definite",
+            ));
+        }
+        if self.grid_per_axis == 0 {
+            return Err(refuse("observer.grid_per_axis", "must be >= 1"));
+        }
+        Ok(())
     }
 }
 
@@ -145,25 +248,81 @@ pub enum AllocatorKind {
     Prioritised,
 }
 
-/// Robust FTC parameters (seed 000 eqs. 23-25).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct FtcParams {
-    pub lambda1: f64,
-    pub lambda2: f64,
-    pub k: f64,
-    pub anti_windup: bool,
-    pub allocator: AllocatorKind,
+param_set! {
+    /// Robust FTC parameters (seed 000 eqs. 23-25): the `[ftc]` section. Defaults: the
+    /// paper's λ1 = λ2 = 5 and k = 0.5; anti-windup on; the redistributed allocator.
+    ///
+    /// `validate`: ranges (no cross-field rule).
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct FtcParams in "ftc"
+        validate: [Self::check_ranges] -> ParamError
+    {
+        lambda1: f64 = 5.0, "1/s", [0.0, 1e4],
+            "proportional gain λ1 of the tracking error (eq. 23; paper 5)";
+        lambda2: f64 = 5.0, "1/s²", [0.0, 1e6],
+            "integral gain λ2 of the tracking error (eq. 23; paper 5)";
+        k: f64 = 0.5, "-", [1e-3, 1e3],
+            "robustness level k of u_rc = (k²+1)/(2k²) s̄ (eq. 25; paper 0.5)";
+        anti_windup: bool = true, "bool", [0, 1],
+            "freeze the error integrators of an axis while its demand is not attainable";
+        allocator: AllocatorKind = AllocatorKind::Redistributed, "-", [0, 1],
+            "\"pinv\" (B⁺ then clip), \"redistributed\" (clip and re-allocate the rest), \"prioritised\" (redistributed; roll/pitch before yaw when unattainable)";
+    }
 }
 
-impl Default for FtcParams {
-    fn default() -> Self {
-        Self {
-            lambda1: 5.0,
-            lambda2: 5.0,
-            k: 0.5,
-            anti_windup: true,
-            allocator: AllocatorKind::Redistributed,
-        }
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn specs_are_section_qualified_in_field_order() {
+        let names: Vec<&str> = FtcParams::SPECS.iter().map(|s| s.name).collect();
+        assert_eq!(
+            names,
+            [
+                "ftc.lambda1",
+                "ftc.lambda2",
+                "ftc.k",
+                "ftc.anti_windup",
+                "ftc.allocator"
+            ]
+        );
+        assert_eq!(RbfParams::SECTION, "observer");
+        assert_eq!(RbfParams::SPECS[0].name, "observer.grid_per_axis");
+        assert_eq!(
+            (RbfParams::SPECS[0].min, RbfParams::SPECS[0].max),
+            (1.0, 7.0)
+        );
+    }
+
+    #[test]
+    fn ranges_check_every_element_and_name_the_key() {
+        RbfParams::default().validate().unwrap();
+        RbfParams::paper().validate().unwrap();
+        FtcParams::default().validate().unwrap();
+        let mut p = RbfParams::default();
+        p.q_lyapunov[2][1] = 2e6;
+        let e = p.validate().unwrap_err();
+        assert_eq!(e.name, "observer.q_lyapunov");
+        assert_eq!(e.key(), "q_lyapunov");
+        assert_eq!(e.reason, "2000000 - is outside [-1000000, 1000000]");
+        let p = RbfParams {
+            gamma: f64::NAN,
+            ..RbfParams::default()
+        };
+        assert_eq!(p.validate().unwrap_err().reason, "must be finite, got NaN");
+    }
+
+    #[test]
+    fn rules_refuse_a_matrix_that_is_not_spd() {
+        let p = RbfParams {
+            p_matrix: [[1.0, 2.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            ..RbfParams::default()
+        };
+        let e = p.validate().unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "parameter `observer.p_matrix`: must be symmetric positive definite"
+        );
     }
 }

@@ -27,57 +27,31 @@
 use super::{Estimate, FaultEstimator, Sample};
 use crate::model::ControlModel;
 use crate::Vec3;
-use serde::{Deserialize, Serialize};
 
-/// High-gain observer parameters.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct HighGainParams {
-    /// a1 of λ² + a1 λ + a2 (> 0).
-    pub a1: f64,
-    /// a2 of λ² + a1 λ + a2 (> 0).
-    pub a2: f64,
-    /// Scaling ε (s): poles at roots/ε.
-    pub epsilon_s: f64,
-}
-
-impl Default for HighGainParams {
-    /// a1 = 2, a2 = 1: a double root at −1 (critically damped, no overshoot of f̂ on a step);
-    /// ε = 0.02 s: double pole at −50 rad/s, an f̂ rise time ≈ 70 ms, comparable with the RBF
-    /// observer at γ = 30, with a noise gain that keeps f̂ usable at 0.003 rad/s gyro noise.
-    fn default() -> Self {
-        Self {
-            a1: 2.0,
-            a2: 1.0,
-            epsilon_s: 0.02,
-        }
+crate::param_set! {
+    /// High-gain observer parameters (the `[highgain]` section). Defaults: a1 = 2, a2 = 1, a
+    /// double root at −1 (critically damped, no overshoot of f̂ on a step); ε = 0.02 s, a
+    /// double pole at −50 rad/s (an f̂ rise time ≈ 70 ms); the comparison with the RBF
+    /// observer behind ε is in `docs/notes-params.md`.
+    ///
+    /// `validate` checks the Hurwitz condition only (a1, a2, ε finite and > 0); the parameter
+    /// file loader also checks the ranges ([`HighGainParams::check_ranges`]).
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct HighGainParams in "highgain"
+        validate: [Self::hurwitz] -> HighGainParamsError
+    {
+        a1: f64 = 2.0, "-", [1e-6, 1e6],
+            "a1 of the Hurwitz polynomial λ² + a1 λ + a2 (seed 001)";
+        a2: f64 = 1.0, "-", [1e-6, 1e6],
+            "a2 of the Hurwitz polynomial λ² + a1 λ + a2 (seed 001)";
+        /// The poles of the error dynamics are the polynomial's roots divided by ε.
+        epsilon_s: f64 = 0.02, "s", [1e-5, 10.0],
+            "high-gain scaling ε: poles at the roots / ε";
     }
 }
 
 /// Parameter specs (`highgain.<key>`), for the parameter file.
-pub const HIGHGAIN_PARAMS: &[crate::params::ParamSpec] = &[
-    crate::params::ParamSpec {
-        name: "highgain.a1",
-        unit: "-",
-        min: 1e-6,
-        max: 1e6,
-        doc: "a1 of the Hurwitz polynomial λ² + a1 λ + a2 (seed 001)",
-    },
-    crate::params::ParamSpec {
-        name: "highgain.a2",
-        unit: "-",
-        min: 1e-6,
-        max: 1e6,
-        doc: "a2 of the Hurwitz polynomial λ² + a1 λ + a2 (seed 001)",
-    },
-    crate::params::ParamSpec {
-        name: "highgain.epsilon_s",
-        unit: "s",
-        min: 1e-5,
-        max: 10.0,
-        doc: "high-gain scaling ε: poles at the roots / ε",
-    },
-];
+pub const HIGHGAIN_PARAMS: &[crate::params::ParamSpec] = HighGainParams::SPECS;
 
 /// Why high-gain parameters were refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -88,7 +62,8 @@ pub struct HighGainParamsError {
 }
 
 impl HighGainParams {
-    pub fn validate(&self) -> Result<(), HighGainParamsError> {
+    /// a1, a2 and ε finite and > 0: λ² + a1 λ + a2 is Hurwitz and the poles are finite.
+    pub fn hurwitz(&self) -> Result<(), HighGainParamsError> {
         for (key, v) in [
             ("a1", self.a1),
             ("a2", self.a2),
