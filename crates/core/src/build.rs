@@ -19,7 +19,7 @@ use crate::estimate::highgain::{HighGainObserver, HighGainParams, HighGainParams
 use crate::estimate::rbf::RbfObserver;
 use crate::estimate::FaultEstimator;
 use crate::model::ControlModel;
-use crate::params::{AllocatorKind, FtcParams, RbfParams};
+use crate::params::{AllocatorKind, FtcParams, ParamValue, RbfParams};
 use serde::{Deserialize, Serialize};
 
 /// Which fault estimator runs.
@@ -42,6 +42,10 @@ pub enum DiagnoserKind {
     /// PX4's attitude-error rule ([`Px4AttitudeRule`]): no estimator needed.
     Px4Rule,
 }
+
+// Named choices: a parameter of these kinds holds no number to range-check.
+impl ParamValue for EstimatorKind {}
+impl ParamValue for DiagnoserKind {}
 
 /// A loop that could not be built from its parameters.
 #[derive(Debug, thiserror::Error)]

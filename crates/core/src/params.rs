@@ -103,8 +103,6 @@ impl<T: ParamValue, const N: usize> ParamValue for [T; N] {
 }
 
 impl ParamValue for AllocatorKind {}
-impl ParamValue for crate::build::EstimatorKind {}
-impl ParamValue for crate::build::DiagnoserKind {}
 
 /// Every number of `value` finite and inside `spec`'s inclusive range.
 pub fn check_range(spec: &'static ParamSpec, value: &impl ParamValue) -> Result<(), ParamError> {
