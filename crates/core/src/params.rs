@@ -151,7 +151,7 @@ param_set! {
     /// over ±0.5 rad/s with width 1 rad/s (every node active for residuals inside ±0.5 rad/s);
     /// M_w = 100, a bound that only catches divergence; γ = 10 instead of the paper's 0.01, so
     /// that f̂ follows the §5 fault. The measurements behind γ and Qₗ, with the commands that
-    /// rerun them, are in `docs/notes-params.md`.
+    /// rerun them, are in `docs/measurements.md`.
     ///
     /// `validate`: ranges, then P and Qₗ symmetric positive definite, then `grid_per_axis ≥ 1`.
     #[derive(Debug, Clone, Copy, PartialEq)]

@@ -55,7 +55,7 @@
 //!   NOMINAL again after 2 s without detection.
 //!
 //! The measurements behind τ, hold and `isolation_settle_s`, with the commands that rerun
-//! them, are in `docs/notes-params.md`.
+//! them, are in `docs/measurements.md`.
 
 use crate::params::{ParamError, ParamValue};
 use serde::{Deserialize, Serialize};
@@ -121,7 +121,7 @@ crate::param_set! {
         /// The signature is f̂ minus its value before the excursion, so the model error's
         /// drift with the manoeuvre (and with the FTC's reaction) grows in it with time; the
         /// settling is long enough for the command to move (classification), short of that
-        /// drift. Measurements: `docs/notes-params.md`.
+        /// drift. Measurements: `docs/measurements.md`.
         isolation_settle_s: f64 = 1.0, "s", [1e-3, 1e3],
             "the isolation window takes samples for this long after an excursion begins, then its verdict holds until the excursion ends; ≥ isolation_window_s";
         /// A lower bar applies to a signature of fixed direction: see `diagnose::isolate`.

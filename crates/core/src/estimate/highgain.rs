@@ -32,7 +32,7 @@ crate::param_set! {
     /// High-gain observer parameters (the `[highgain]` section). Defaults: a1 = 2, a2 = 1, a
     /// double root at −1 (critically damped, no overshoot of f̂ on a step); ε = 0.02 s, a
     /// double pole at −50 rad/s (an f̂ rise time ≈ 70 ms); the comparison with the RBF
-    /// observer behind ε is in `docs/notes-params.md`.
+    /// observer behind ε is in `docs/measurements.md`.
     ///
     /// `validate` checks the Hurwitz condition only (a1, a2, ε finite and > 0); the parameter
     /// file loader also checks the ranges ([`HighGainParams::check_ranges`]).
