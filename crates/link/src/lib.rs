@@ -4,7 +4,8 @@
 //! [`frame`]s, [`transport`]s chosen by an address string, the domain [`mapping`] (with the
 //! framer and the SITL face, the only code that names dialect types; see [`dialect`]), the
 //! [`companion`] pipeline, the process runners ([`run`]), the SITL's MAVLink face
-//! ([`sitl_face`]), the parameter file ([`config`]) and the hot path's [`latency`] histogram.
+//! ([`sitl_face`]), the parameter file ([`config`]), MAVLink 2 [`signing`] and the hot path's
+//! [`latency`] histogram.
 //!
 //! Depends on `mavftc-core` and `mavftc-sitl`; may not import the arena (the dependency graph
 //! enforces it: the arena depends on this crate).
@@ -16,5 +17,6 @@ pub mod frame;
 pub mod latency;
 pub mod mapping;
 pub mod run;
+pub mod signing;
 pub mod sitl_face;
 pub mod transport;
