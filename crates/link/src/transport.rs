@@ -4,16 +4,54 @@
 //! |---|---|
 //! | `udpin:HOST:PORT` | bind and listen; sends go to every peer heard from (at most 16) |
 //! | `udpout:HOST:PORT` | send to HOST:PORT from an ephemeral port; receive its replies |
-//! | `tcpin:HOST:PORT` | listen and serve one client at a time (a new client replaces it) |
-//! | `tcpout:HOST:PORT` | connect to a TCP server |
-//! | `serial:PATH:BAUD` | serial port (tokio-serial), e.g. `serial:/dev/ttyACM0:921600` |
+//! | `tcpin:HOST:PORT` | listen and serve one client at a time; when it leaves, accept the next |
+//! | `tcpout:HOST:PORT` | connect to a TCP server; reconnect when the connection is lost |
+//! | `serial:PATH:BAUD` | serial port (tokio-serial), e.g. `serial:/dev/ttyACM0:921600`; reopened when lost |
 //!
-//! Bytes in, bytes out; framing is [`super::frame`]'s job.
+//! Bytes in, bytes out; framing is [`super::frame`]'s job ([`Link::framing`] says which kind).
+//!
+//! Lost connections: a stream link (`tcpout`, `serial`) that sees EOF, a reset or an I/O error
+//! reconnects by itself with backoff (`stream.rs`: [`BACKOFF_MIN`] doubling to
+//! [`BACKOFF_MAX`], [`CONNECT_TIMEOUT`] per attempt); a `tcpin` link accepts the next client.
+//! Each loss and each recovery is logged, counted in [`LinkStats`] and queued as a
+//! [`LinkEvent`] for the caller ([`Link::take_event`]). While down, `recv` waits (never spins)
+//! and `send` drops the bytes (counted). The initial open still fails at once (a wrong address
+//! is an error, not a loss). UDP has no connection: a peer that goes silent is found by the
+//! companion's stale-telemetry check.
 
+mod stream;
+
+pub use stream::{BACKOFF_MAX, BACKOFF_MIN, CONNECT_TIMEOUT};
+
+use super::frame::Framing;
 use std::io;
 use std::net::SocketAddr;
+use stream::{Events, Healing, Opener};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::net::{TcpListener, TcpStream, UdpSocket};
+
+/// A change of a connection's state, for the caller to report.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LinkEvent {
+    /// The connection (or the `tcpin` client) was lost; `reason` as the system gave it.
+    Lost { reason: String },
+    /// A connection is back after `down_s` seconds, at the `attempts`-th attempt (0 for a
+    /// `tcpin` client accepted).
+    Restored { down_s: f64, attempts: u32 },
+}
+
+/// What a link's connection went through.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+pub struct LinkStats {
+    /// Connections (or `tcpin` clients) lost: EOF, reset, I/O error.
+    pub disconnects: u64,
+    /// Connections restored (or new `tcpin` clients after a loss).
+    pub reconnects: u64,
+    /// Reconnection attempts that failed.
+    pub connect_failures: u64,
+    /// Bytes not sent because the connection was down.
+    pub unsent_link_down_bytes: u64,
+}
 
 /// A parsed address.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -91,13 +129,11 @@ enum Kind {
     TcpIn {
         listener: TcpListener,
         stream: Option<TcpStream>,
+        /// When the last client left (None before the first, or while one is served).
+        lost_at: Option<std::time::Instant>,
     },
-    TcpOut {
-        stream: TcpStream,
-    },
-    Serial {
-        port: tokio_serial::SerialStream,
-    },
+    TcpOut(Healing<TcpStream>),
+    Serial(Healing<tokio_serial::SerialStream>),
 }
 
 /// An open connection.
@@ -105,6 +141,19 @@ pub struct Link {
     kind: Kind,
     /// Bytes that could not be sent because no peer is known yet (udpin/tcpin).
     pub unsent_no_peer: u64,
+    events: Events,
+}
+
+/// Connect to a TCP server (no Nagle delay).
+async fn tcp_connect(a: String) -> io::Result<TcpStream> {
+    let stream = TcpStream::connect(a).await?;
+    stream.set_nodelay(true)?;
+    Ok(stream)
+}
+
+fn serial_open(path: &str, baud: u32) -> io::Result<tokio_serial::SerialStream> {
+    tokio_serial::SerialStream::open(&tokio_serial::new(path, baud))
+        .map_err(|e| io::Error::other(format!("{path}: {e}")))
 }
 
 impl Link {
@@ -137,22 +186,48 @@ impl Link {
             Address::TcpIn(a) => Kind::TcpIn {
                 listener: TcpListener::bind(a).await?,
                 stream: None,
+                lost_at: None,
             },
             Address::TcpOut(a) => {
-                let stream = TcpStream::connect(a).await?;
-                stream.set_nodelay(true)?;
-                Kind::TcpOut { stream }
+                let stream = tcp_connect(a.clone()).await?;
+                let what = format!("tcpout:{a}");
+                let a = a.clone();
+                let open: Opener<TcpStream> = Box::new(move || Box::pin(tcp_connect(a.clone())));
+                Kind::TcpOut(Healing::new(what, stream, open))
             }
             Address::Serial { path, baud } => {
-                let port = tokio_serial::SerialStream::open(&tokio_serial::new(path, *baud))
-                    .map_err(|e| io::Error::other(format!("{path}: {e}")))?;
-                Kind::Serial { port }
+                let port = serial_open(path, *baud)?;
+                let (p, b) = (path.clone(), *baud);
+                let open: Opener<tokio_serial::SerialStream> = Box::new(move || {
+                    let r = serial_open(&p, b);
+                    Box::pin(async move { r })
+                });
+                Kind::Serial(Healing::new(format!("serial:{path}"), port, open))
             }
         };
         Ok(Self {
             kind,
             unsent_no_peer: 0,
+            events: Events::default(),
         })
+    }
+
+    /// How this transport delimits its bytes: datagrams (UDP) or a stream (TCP, serial).
+    pub fn framing(&self) -> Framing {
+        match self.kind {
+            Kind::Udp(_) => Framing::Datagram,
+            _ => Framing::Stream,
+        }
+    }
+
+    /// The connection's counters so far.
+    pub fn stats(&self) -> LinkStats {
+        self.events.stats
+    }
+
+    /// The oldest connection event not yet taken (at most 16 are held).
+    pub fn take_event(&mut self) -> Option<LinkEvent> {
+        self.events.take()
     }
 
     /// Local socket address (UDP/TCP), for tests that bind port 0.
@@ -160,14 +235,16 @@ impl Link {
         match &self.kind {
             Kind::Udp(u) => u.sock.local_addr().ok(),
             Kind::TcpIn { listener, .. } => listener.local_addr().ok(),
-            Kind::TcpOut { stream } => stream.local_addr().ok(),
-            Kind::Serial { .. } => None,
+            Kind::TcpOut(h) => h.conn().and_then(|s| s.local_addr().ok()),
+            Kind::Serial(_) => None,
         }
     }
 
-    /// Receive some bytes (cancel-safe). Returns 0 only when a TCP peer closed; a
-    /// `tcpin` link then waits for the next client on the following call.
+    /// Receive some bytes (cancel-safe; never 0). A lost stream connection is reopened and a
+    /// `tcpin` link waits for its next client meanwhile (see the module doc); errors come
+    /// only from UDP sockets and from `accept`.
     pub async fn recv(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        let ev = &mut self.events;
         match &mut self.kind {
             Kind::Udp(u) => loop {
                 let (n, from) = u.sock.recv_from(buf).await?;
@@ -175,32 +252,43 @@ impl Link {
                     return Ok(n);
                 }
             },
-            Kind::TcpIn { listener, stream } => loop {
+            Kind::TcpIn {
+                listener,
+                stream,
+                lost_at,
+            } => loop {
                 match stream {
                     Some(s) => {
-                        let n = s.read(buf).await?;
-                        if n == 0 {
-                            *stream = None;
-                            return Ok(0);
-                        }
-                        return Ok(n);
+                        let reason = match s.read(buf).await {
+                            Ok(0) => "client closed the connection (EOF)".to_string(),
+                            Ok(n) => return Ok(n),
+                            Err(e) => e.to_string(),
+                        };
+                        *stream = None;
+                        *lost_at = Some(std::time::Instant::now());
+                        ev.lost("tcpin client", reason);
                     }
                     None => {
-                        let (s, _) = listener.accept().await?;
+                        let (s, peer) = listener.accept().await?;
                         s.set_nodelay(true)?;
                         *stream = Some(s);
+                        match lost_at.take() {
+                            Some(t) => ev.restored(&peer.to_string(), t.elapsed().as_secs_f64(), 0),
+                            None => tracing::info!("tcpin: client {peer} connected"),
+                        }
                     }
                 }
             },
-            Kind::TcpOut { stream } => stream.read(buf).await,
-            Kind::Serial { port } => port.read(buf).await,
+            Kind::TcpOut(h) => Ok(h.recv(buf, ev).await),
+            Kind::Serial(h) => Ok(h.recv(buf, ev).await),
         }
     }
 
     /// Receive without waiting: `Ok(None)` when nothing is there (or for serial, which has
     /// no non-blocking read here; callers then fall back to [`Link::recv`]). UDP peers are
-    /// recorded as in `recv`.
+    /// recorded as in `recv`; a TCP close or reset seen here is handled as in `recv`.
     pub fn try_recv(&mut self, buf: &mut [u8]) -> io::Result<Option<usize>> {
+        let ev = &mut self.events;
         match &mut self.kind {
             Kind::Udp(u) => loop {
                 let (n, from) = match u.sock.try_recv_from(buf) {
@@ -213,14 +301,23 @@ impl Link {
                 }
             },
             Kind::TcpIn {
-                stream: Some(s), ..
+                stream, lost_at, ..
+            } => {
+                let Some(s) = stream.as_mut() else {
+                    return Ok(None);
+                };
+                let reason = match s.try_read(buf) {
+                    Ok(0) => "client closed the connection (EOF)".to_string(),
+                    Ok(n) => return Ok(Some(n)),
+                    Err(e) if e.kind() == io::ErrorKind::WouldBlock => return Ok(None),
+                    Err(e) => e.to_string(),
+                };
+                *stream = None;
+                *lost_at = Some(std::time::Instant::now());
+                ev.lost("tcpin client", reason);
+                Ok(None)
             }
-            | Kind::TcpOut { stream: s } => match s.try_read(buf) {
-                Ok(0) => Ok(None),
-                Ok(n) => Ok(Some(n)),
-                Err(e) if e.kind() == io::ErrorKind::WouldBlock => Ok(None),
-                Err(e) => Err(e),
-            },
+            Kind::TcpOut(h) => Ok(h.try_recv(buf, ev)),
             _ => Ok(None),
         }
     }
@@ -238,10 +335,12 @@ impl Link {
 
     /// Whether [`Link::try_recv`] can see data on this link (UDP and TCP, not serial).
     pub fn can_try_recv(&self) -> bool {
-        !matches!(
-            self.kind,
-            Kind::Serial { .. } | Kind::TcpIn { stream: None, .. }
-        )
+        match &self.kind {
+            Kind::Udp(_) => true,
+            Kind::TcpIn { stream, .. } => stream.is_some(),
+            Kind::TcpOut(h) => h.is_up(),
+            Kind::Serial(_) => false,
+        }
     }
 
     /// udpin only: send bytes to every peer except the sender of the last datagram
@@ -279,8 +378,8 @@ impl Link {
                     Ok(())
                 }
             },
-            Kind::TcpOut { stream } => stream.write_all(bytes).await,
-            Kind::Serial { port } => port.write_all(bytes).await,
+            Kind::TcpOut(h) => h.send(bytes, &mut self.events).await,
+            Kind::Serial(h) => h.send(bytes, &mut self.events).await,
         }
     }
 }

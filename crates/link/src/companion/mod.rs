@@ -60,6 +60,7 @@
 
 use super::dialect::MavMessage;
 use super::mapping::{AutopilotKind, Inbound};
+use super::transport::LinkEvent;
 use crate::config::Config;
 use mavftc_core::build::BuildError;
 use mavftc_core::diagnose::supervisor::SupervisorState;
@@ -253,6 +254,24 @@ impl Companion {
             Observed::Nothing => {}
             Observed::Notice(severity, text) => self.say(now_s, severity, text, out),
             Observed::Gyro(g) => self.on_gyro(now_s, &g, out),
+        }
+    }
+
+    /// A change of the link's connection, from the transport: a loss goes to the event log
+    /// (nothing can be said on a lost link); a recovery is said by STATUSTEXT, which goes out
+    /// on the restored link. Telemetry staleness is still judged by `on_tick`.
+    pub fn on_link_event(&mut self, now_s: f64, event: &LinkEvent, out: &mut Vec<MavMessage>) {
+        self.reports.start(now_s);
+        let sample_t_s = self.ingest.last_sample_us().map(|t| t as f64 * 1e-6);
+        match event {
+            LinkEvent::Lost { reason } => {
+                let text = format!("mavftc: link lost ({reason})");
+                self.reports.note(now_s, sample_t_s, text);
+            }
+            LinkEvent::Restored { down_s, attempts } => {
+                let text = format!("mavftc: link back after {down_s:.1} s ({attempts} tries)");
+                self.say(now_s, 5, text, out);
+            }
         }
     }
 

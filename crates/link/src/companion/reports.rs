@@ -200,6 +200,17 @@ impl Reports {
         self.counts.statustext_sent += 1;
     }
 
+    /// An event without a STATUSTEXT (what cannot be said on the link, e.g. its loss).
+    pub fn note(&mut self, now_s: f64, sample_t_s: Option<f64>, msg: String) {
+        self.push_event(Event {
+            t_s: now_s,
+            sample_t_s,
+            text: msg,
+            state: None,
+            element: None,
+        });
+    }
+
     fn push_event(&mut self, e: Event) {
         if self.events.len() >= MAX_EVENTS {
             self.events.drain(..MAX_EVENTS / 2);

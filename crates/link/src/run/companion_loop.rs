@@ -4,6 +4,9 @@
 //! Input: an [`Address`], the airframe, the parameters and the output mode; output: a
 //! [`RunSummary`] when `shutdown` completes (whatever is still queued is sent first).
 //! The loop reads the monotonic clock and hands the companion `now_s` (s since start).
+//! Frames are cut per datagram on UDP and from the stream on TCP/serial ([`Link::framing`]);
+//! the link's connection events (lost, restored) go to [`Companion::on_link_event`] at every
+//! turn, and the parser drops a lost stream's partial frame.
 
 use super::{Live, RunSummary, Sender};
 use crate::companion::{Companion, OutputMode};
@@ -36,14 +39,16 @@ struct Edge {
     latency: LatencyHistogram,
     ready: LatencyHistogram,
     arrivals: ArrivalPredictor,
+    recv_errors: u64,
 }
 
 impl Edge {
     fn new(link: Link, comp: Companion) -> Self {
+        let framing = link.framing();
         Self {
             link,
             comp,
-            parser: FrameParser::new(),
+            parser: FrameParser::with_framing(framing),
             out: Vec::with_capacity(64),
             sender: Sender::default(),
             buf: vec![0u8; 65536],
@@ -54,13 +59,42 @@ impl Edge {
             latency: LatencyHistogram::new(),
             ready: LatencyHistogram::new(),
             arrivals: ArrivalPredictor::default(),
+            recv_errors: 0,
         }
+    }
+
+    /// The link's connection events to the companion (a lost stream's partial frame is
+    /// dropped); what the companion says about them is low priority.
+    fn on_link_events(&mut self) {
+        while let Some(ev) = self.link.take_event() {
+            self.parser.reset();
+            let now = self.t0.elapsed().as_secs_f64();
+            self.comp.on_link_event(now, &ev, &mut self.out);
+        }
+        for m in self.out.drain(..) {
+            queue_low(&mut self.low, m, &mut self.reports_dropped);
+        }
+    }
+
+    /// A receive error (UDP socket, `accept`): counted, logged at powers of two, and a pause
+    /// of [`RECV_ERROR_PAUSE`] so that a persistent error cannot spin the loop.
+    async fn on_recv_error(&mut self, err: std::io::Error) {
+        self.recv_errors += 1;
+        if self.recv_errors.is_power_of_two() {
+            tracing::warn!("receive error ({} so far): {err}", self.recv_errors);
+        } else {
+            tracing::debug!("receive error: {err}");
+        }
+        tokio::time::sleep(RECV_ERROR_PAUSE).await;
     }
 
     /// `n` bytes came: feed their frames to the companion, send what is for the vehicle now
     /// and queue the rest.
     async fn on_datagram(&mut self, n: usize) {
         let rx = std::time::Instant::now();
+        // A reconnection inside `recv`: its events first, so that the parser reset drops only
+        // the old connection's bytes.
+        self.on_link_events();
         let now = self.t0.elapsed().as_secs_f64();
         self.parser.push(&self.buf[..n]);
         while let Some((h, msg, _)) = self.parser.next_frame() {
@@ -157,6 +191,8 @@ impl Edge {
             counters: self.comp.counters(),
             send_errors: self.sender.errors,
             unsent_no_peer_bytes: self.link.unsent_no_peer,
+            link: self.link.stats(),
+            recv_errors: self.recv_errors,
             autopilot: self
                 .comp
                 .autopilot()
@@ -196,6 +232,7 @@ pub async fn run_companion(
     let poll_fd: Option<i32> = None;
     tokio::pin!(shutdown);
     loop {
+        e.on_link_events();
         let window = poll_fd
             .and(e.arrivals.window(poll_window))
             .filter(|&(_, give_up)| std::time::Instant::now() < give_up);
@@ -204,10 +241,7 @@ pub async fn run_companion(
             _ = &mut shutdown => break,
             r = e.link.recv(&mut e.buf) => match r {
                 Ok(n) => e.on_datagram(n).await,
-                Err(err) => {
-                    tracing::warn!("receive error: {err}");
-                    tokio::time::sleep(Duration::from_millis(10)).await;
-                }
+                Err(err) => e.on_recv_error(err).await,
             },
             _ = tick.tick() => e.on_tick(live.as_deref()),
             _ = std::future::ready(()), if !e.low.is_empty() => e.send_one_low().await,
@@ -257,6 +291,10 @@ async fn poll_for_datagram(
     _window: Option<(std::time::Instant, std::time::Instant)>,
 ) {
 }
+
+/// Pause after a receive error before the next receive (s: 0.01), so that an error that
+/// persists costs at most 100 wake-ups a second.
+pub const RECV_ERROR_PAUSE: Duration = Duration::from_millis(10);
 
 /// Gyro streams slower than this period are never polled for (the wait before the window
 /// would hold the runtime too long).

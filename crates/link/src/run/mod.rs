@@ -2,7 +2,9 @@
 //! out. One task each, `tokio::select!` over the link, a tick and the shutdown signal.
 //!
 //! - [`run_companion`] (`companion_loop.rs`): the companion on an [`Address`], until shutdown;
-//!   output a [`RunSummary`]. The setpoint path has priority: what a datagram produces for the
+//!   output a [`RunSummary`]. A lost connection is healed by the transport and reported by
+//!   the companion ([`crate::companion::Companion::on_link_event`]); no loop ever spins on a
+//!   closed socket (receive errors pause [`RECV_ERROR_PAUSE`]). The setpoint path has priority: what a datagram produces for the
 //!   vehicle (`SET_ATTITUDE_TARGET`, `COMMAND_LONG`, in the order produced) is sent straight
 //!   after that datagram is processed; every other output (reports, STATUSTEXT) waits in a
 //!   bounded queue ([`LOW_QUEUE_CAP`]) and goes out one message per loop turn when no input is
@@ -22,13 +24,16 @@ mod companion_loop;
 mod sender;
 mod sitl_loop;
 
-pub use companion_loop::{run_companion, ArrivalPredictor, LOW_QUEUE_CAP, MAX_POLL_PERIOD};
+pub use companion_loop::{
+    run_companion, ArrivalPredictor, LOW_QUEUE_CAP, MAX_POLL_PERIOD, RECV_ERROR_PAUSE,
+};
 pub use sender::{Sender, PACK_BYTES};
 pub use sitl_loop::{run_sitl, Pace, SitlSummary, LOCKSTEP_TIMEOUT};
 
 use super::companion::{Counters, Detection, Event};
 use super::frame::FrameStats;
 use super::latency::LatencySummary;
+use super::transport::LinkStats;
 use std::sync::atomic::{AtomicU64, AtomicU8};
 
 /// Why a loop could not start (once running, a loop ends only on shutdown or, for the SITL,
@@ -66,6 +71,10 @@ pub struct RunSummary {
     pub counters: Counters,
     pub send_errors: u64,
     pub unsent_no_peer_bytes: u64,
+    /// The connection: losses, recoveries, failed attempts, bytes dropped while down.
+    pub link: LinkStats,
+    /// Receive errors (UDP socket, `accept`), each followed by a pause.
+    pub recv_errors: u64,
     pub autopilot: Option<String>,
     pub final_state: String,
     /// Datagram received → its setpoint sent, measured in this process (µs).
@@ -93,7 +102,9 @@ impl RunSummary {
             self.messages_in, self.messages_out, self.send_errors
         );
         let f = &self.frames;
-        eprintln!("  bad input: CRC {} | unknown id {} | malformed {} | skipped bytes {} | rejected values {} | wrong source {}", f.crc_errors, f.unknown_ids, f.malformed, f.bytes_skipped, self.counters.rejected_values, self.counters.wrong_target);
+        eprintln!("  bad input: CRC {} | unknown id {} | malformed {} | bad flags {} | cut by datagram end {} | skipped bytes {} of {} | rejected values {} | wrong source {}", f.crc_errors, f.unknown_ids, f.malformed, f.bad_flags, f.truncated, f.bytes_skipped, f.bytes_in, self.counters.rejected_values, self.counters.wrong_target);
+        let k = &self.link;
+        eprintln!("  link: lost {} | restored {} | failed attempts {} | bytes dropped while down {} | receive errors {}", k.disconnects, k.reconnects, k.connect_failures, k.unsent_link_down_bytes, self.recv_errors);
         let c = &self.counters;
         eprintln!("  gyro samples {} (duplicates {}, out of order {}, gap resets {}, superseded source {})", c.gyro_samples, c.duplicates, c.out_of_order, c.gap_resets, c.superseded_source);
         eprintln!("  setpoints sent {}; reports {}; STATUSTEXT {}; telemetry losses {}; faults declared {}", c.setpoints_sent, c.status_sent, c.statustext_sent, c.telemetry_losses, c.faults_declared);

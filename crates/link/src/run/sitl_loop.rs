@@ -48,6 +48,8 @@ pub struct SitlSummary {
     pub rejected_values: u64,
     pub setpoints_received: u64,
     pub lockstep_timeouts: u64,
+    /// The connection: losses, recoveries, failed attempts, bytes dropped while down.
+    pub link: crate::transport::LinkStats,
     /// Body-rate tracking RMSE against the scripted reference after t = 2 s (rad/s).
     pub track_rmse_rad_s: [f64; 3],
 }
@@ -69,10 +71,11 @@ struct Edge {
 
 impl Edge {
     fn new(link: Link, ap: SitlAutopilot) -> Self {
+        let framing = link.framing();
         Self {
             link,
             ap,
-            parser: FrameParser::new(),
+            parser: FrameParser::with_framing(framing),
             out: Vec::with_capacity(64),
             sender: Sender::default(),
             buf: vec![0u8; 65536],
@@ -165,8 +168,12 @@ impl Edge {
         true
     }
 
-    /// The frames of `n` received bytes to the autopilot.
+    /// The frames of `n` received bytes to the autopilot (after any connection event, which
+    /// drops a lost stream's partial frame).
     fn take_in(&mut self, n: usize) {
+        while self.link.take_event().is_some() {
+            self.parser.reset();
+        }
         self.parser.push(&self.buf[..n]);
         while let Some((h, msg, _)) = self.parser.next_frame() {
             self.messages_in += 1;
@@ -193,6 +200,7 @@ impl Edge {
                 rejected_values: self.rejected,
                 setpoints_received: self.ap.setpoints_received,
                 lockstep_timeouts: self.timeouts,
+                link: self.link.stats(),
                 track_rmse_rad_s: [rm[0], rm[1], rm[2]],
             },
             self.ap,
