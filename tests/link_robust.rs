@@ -386,7 +386,10 @@ fn run_case(
 ) {
     let started = Instant::now();
     let (units, expect) = build(case, fields);
-    let stream: Vec<u8> = units.concat();
+    // A stream ends with a flush: as many bytes as a frame can have, none a start byte, so
+    // that a cut frame's candidate is decided (on a live link the next bytes do this).
+    let mut stream: Vec<u8> = units.concat();
+    stream.extend([0u8; mavftc::link::frame::MAX_FRAME]);
     let mut cuts: Vec<usize> = case.splits.iter().map(|&s| s.min(stream.len())).collect();
     cuts.sort_unstable();
     let mut pieces: Vec<&[u8]> = Vec::new();
@@ -450,18 +453,19 @@ fn fuzz_the_framer_mapping_and_companion() {
     });
     let state = std::cell::RefCell::new((fuzz_companion(), 0.0f64, Tally::default()));
     let rss0 = rss_kb();
-    let mut rss_warm = 0u64;
+    let rss_warm = std::cell::Cell::new(0u64);
     let t0 = Instant::now();
     let r = runner.run(&case_strategy(fields.len()), |case| {
         let mut st = state.borrow_mut();
         let (comp, now, tally) = &mut *st;
         run_case(&case, &fields, comp, now, tally);
         if tally.cases == (cases as u64 / 10).max(1) {
-            rss_warm = rss_kb();
+            rss_warm.set(rss_kb());
         }
         Ok(())
     });
     let (_, _, t) = &*state.borrow();
+    let rss_warm = rss_warm.get();
     let rss1 = rss_kb();
     println!(
         "fuzz: {} cases, {} frames fed to the parser (3 parses per case; {} with a good CRC expected back, {} returned), {} MB pushed, {:.1} s (slowest case {:.1} ms)",
