@@ -140,6 +140,9 @@ pub struct SitlOptions {
     pub kp_1_s: f64,
     /// Integral gain of the rate loop (1/s²).
     pub ki_1_s2: f64,
+    /// Rows of the MAVLink face's 50 Hz trace kept (the first ones; 0 = no trace, the
+    /// default, so a long run's memory stays flat). The demo asks for its flight's length.
+    pub trace_rows: usize,
 }
 
 impl Default for SitlOptions {
@@ -151,6 +154,7 @@ impl Default for SitlOptions {
             offboard_timeout_s: 0.5,
             kp_1_s: 10.0,
             ki_1_s2: 20.0,
+            trace_rows: 0,
         }
     }
 }

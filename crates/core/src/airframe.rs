@@ -88,12 +88,18 @@ pub struct Aero {
     pub cn_r: f64,
 }
 
+/// Highest servo output channel the companion reads: SERVO_OUTPUT_RAW port 0 carries channels
+/// 1..=16 (servo9..16 in its MAVLink 2 extension); channels 17..=32 would come in separate
+/// port-1 messages with their own timestamps, which are not read, so an airframe naming one
+/// is refused at load rather than flown with that surface silently at 0.
+pub const MAX_SERVO_CHANNEL: u8 = 16;
+
 /// Mapping of a surface to an autopilot output channel (SERVO_OUTPUT_RAW), used by the
 /// companion to turn PWM (µs) into a deflection (rad) and by the SITL to report its outputs.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ServoCalibration {
-    /// Output channel, 1-based as in SERVO_OUTPUT_RAW (servo1_raw = 1).
+    /// Output channel, 1-based as in SERVO_OUTPUT_RAW (servo1_raw = 1), 1..=[`MAX_SERVO_CHANNEL`].
     pub channel: u8,
     pub min_us: f64,
     pub trim_us: f64,
@@ -333,7 +339,7 @@ impl Check<'_> {
         Ok(())
     }
 
-    /// One surface's moment coefficients, actuator limits and servo channel (1..=32); `k`
+    /// One surface's moment coefficients, actuator limits and servo channel (1..=16); `k`
     /// names a field of this surface.
     fn surface(&self, s: &Surface, k: &dyn Fn(&str) -> String) -> Result<(), AirframeError> {
         self.finite(&k("cl_per_rad"), s.cl_per_rad)?;
@@ -346,8 +352,14 @@ impl Check<'_> {
             return Err(self.bad(&k("lag_s"), "must be >= 0"));
         }
         let c = &s.servo;
-        if c.channel == 0 || c.channel > 32 {
-            return Err(self.bad(&k("servo.channel"), "must be 1..=32"));
+        if c.channel == 0 || c.channel > MAX_SERVO_CHANNEL {
+            return Err(self.bad(
+                &k("servo.channel"),
+                &format!(
+                    "must be 1..={MAX_SERVO_CHANNEL} (the SERVO_OUTPUT_RAW channels the companion reads), got {}",
+                    c.channel
+                ),
+            ));
         }
         Ok(())
     }
@@ -395,6 +407,22 @@ mod tests {
     fn assert_refused(from: &str, to: &str, needles: &[&str]) {
         let e = err_of(&CAO2019_TOML.replace(from, to));
         assert!(needles.iter().all(|n| e.contains(n)), "{e}");
+    }
+
+    #[test]
+    fn servo_channels_beyond_what_is_read_are_refused() {
+        assert_refused(
+            "servo = { channel = 5,",
+            "servo = { channel = 17,",
+            &["servo.channel", "1..=16", "got 17"],
+        );
+        assert_refused(
+            "servo = { channel = 5,",
+            "servo = { channel = 0,",
+            &["servo.channel", "1..=16"],
+        );
+        let ok = CAO2019_TOML.replace("servo = { channel = 5,", "servo = { channel = 16,");
+        assert!(Airframe::from_toml_str(&ok, p()).is_ok());
     }
 
     #[test]

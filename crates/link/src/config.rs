@@ -96,6 +96,14 @@ mavftc_core::param_set! {
             "diagnoser: \"seed000\" (structured residual on the estimator's f̂, isolation, gyro monitor) or \"px4_rule\" (PX4's attitude-error rule)";
         hold_gain_1_s: f64 = 2.0, "1/s", [0.1, 20],
             "hold reference: body-rate reference = gain × attitude error";
+        autopilot_system_id: u8 = 0, "-", [0, 255],
+            "the autopilot's MAVLink system id; 0 = the first vehicle whose HEARTBEAT is followed by its gyro telemetry; telemetry of any other system is counted and ignored";
+        autopilot_component_id: u8 = 0, "-", [0, 255],
+            "the autopilot's MAVLink component id; 0 = that of the first vehicle HEARTBEAT followed by gyro telemetry; telemetry of any other component is counted and ignored";
+        pin_confirm_s: f64 = 2.0, "s", [0.1, 60],
+            "a vehicle HEARTBEAT makes its sender a candidate autopilot; it is pinned by its first gyro sample within this time, else released (counted)";
+        max_sample_age_s: f64 = 0.1, "s", [0.001, 10],
+            "servo outputs or attitude whose timestamp is further than this from the gyro sample's are not used: the estimator holds (servo) or the diagnoser holds its diagnosis (attitude); counted";
     }
 }
 

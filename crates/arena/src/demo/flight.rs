@@ -70,6 +70,8 @@ pub(super) async fn fly(
     let opts = SitlOptions {
         seed: o.seed,
         scenario: scenario.clone(),
+        // The plot's trace: 50 Hz over the whole flight.
+        trace_rows: (o.duration_s * 50.0).ceil() as usize + 1,
         ..Default::default()
     };
     let (done_tx, done_rx) = tokio::sync::oneshot::channel::<()>();

@@ -5,12 +5,17 @@
 //! used (rad) and the latest attitude (Euler ZYX, rad) if any, at the sample's [`Time`].
 //! Output: the diagnosis in force. Diagnosis waits `companion.warmup_s` (sample time) after a
 //! start or a reset for the observers to converge; until then the last diagnosis is held
-//! (the default one at start).
+//! (the default one at start). It is held too while the attitude is older than
+//! `max_sample_age_s` (`attitude_stale`): no judgement on stale inputs. The time step is the
+//! time since the stage's own last step (the sample's `dt_s` when nothing was held); a hold
+//! longer than `companion.gap_reset_s` restarts the diagnoser and its warm-up, as a gap does.
+//! The warm-up end saturates at `u64::MAX` µs (a wire timestamp near the top never wraps).
 //!
 //! Which diagnoser runs is `companion.diagnoser`, built by `mavftc_core::build::diagnoser`
 //! on the airframe's control model and surface limits (as the arena builds it). The companion
 //! reads only the [`Diagnoser`] trait and its [`Diagnosis`].
 
+use super::estimator::own_dt_s;
 use super::{Stage, Time};
 use crate::config::Config;
 use mavftc_core::build::{self, BuildError};
@@ -29,6 +34,8 @@ pub struct DiagnoserIn {
     pub u: SurfaceVec,
     /// Attitude (Euler ZYX, rad).
     pub attitude: Option<Vec3>,
+    /// The attitude is too old to use: hold the diagnosis.
+    pub attitude_stale: bool,
 }
 
 /// The diagnoser stage.
@@ -38,6 +45,10 @@ pub struct DiagnoserStage {
     /// Diagnosis starts at this sample time (µs) after a start or reset.
     warm_until_us: Option<u64>,
     diag: Diagnosis,
+    /// Timestamp (µs) of the last step; None after a reset.
+    last_us: Option<u64>,
+    /// Longest time step before a restart (s).
+    gap_reset_s: f64,
 }
 
 impl DiagnoserStage {
@@ -55,6 +66,8 @@ impl DiagnoserStage {
             warmup_s: cfg.companion.warmup_s,
             warm_until_us: None,
             diag: Diagnosis::default(),
+            last_us: None,
+            gap_reset_s: cfg.companion.gap_reset_s,
         })
     }
 
@@ -62,6 +75,7 @@ impl DiagnoserStage {
     /// until the warm-up ends).
     pub fn reset(&mut self) {
         self.warm_until_us = None;
+        self.last_us = None;
         self.diagnoser.reset();
     }
 }
@@ -71,10 +85,19 @@ impl Stage for DiagnoserStage {
     type Out = Diagnosis;
 
     fn step(&mut self, input: &DiagnoserIn, t: Time) -> Diagnosis {
+        if input.attitude_stale {
+            return self.diag;
+        }
+        let mut dt_s = own_dt_s(self.last_us, t);
+        if dt_s > self.gap_reset_s {
+            self.reset();
+            dt_s = 0.0;
+        }
+        self.last_us = Some(t.sample_us);
         let time_us = t.sample_us;
         let warm = *self
             .warm_until_us
-            .get_or_insert(time_us + (self.warmup_s * 1e6) as u64);
+            .get_or_insert(warm_until(time_us, self.warmup_s));
         let d = DiagnosisInput {
             t_s: t.sample_s(),
             estimate: &input.est,
@@ -83,8 +106,26 @@ impl Stage for DiagnoserStage {
             attitude_rad: input.attitude,
         };
         if time_us >= warm {
-            self.diag = self.diagnoser.step(&d, t.dt_s);
+            self.diag = self.diagnoser.step(&d, dt_s);
         }
         self.diag
+    }
+}
+
+/// The sample time (µs) at which a warm-up of `warmup_s` (s) started at `time_us` ends,
+/// saturating at `u64::MAX` (a wire timestamp near the top must not wrap to an early end).
+pub(super) fn warm_until(time_us: u64, warmup_s: f64) -> u64 {
+    time_us.saturating_add((warmup_s * 1e6) as u64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_warm_up_end_saturates_near_the_top_of_the_clock() {
+        assert_eq!(warm_until(1_000, 1.0), 1_001_000);
+        assert_eq!(warm_until(u64::MAX - 10, 1.0), u64::MAX);
+        assert_eq!(warm_until(u64::MAX, 60.0), u64::MAX);
     }
 }

@@ -8,6 +8,11 @@
 //! `dt_s` = 0 (first sample, after a reset) the positions are set to the commands.
 //! Output: the [`Estimate`] (f̂ in rad/s²) and the positions used (rad).
 //!
+//! The stage is not stepped while the servo outputs are too old (`max_sample_age_s`): it
+//! holds. Its time step is the time since its own last step (µs timestamps), which is the
+//! sample's `dt_s` when no sample was held; a hold longer than `companion.gap_reset_s`
+//! restarts the estimator as a gap does (`dt_s` = 0).
+//!
 //! Which estimator runs is `companion.estimator`, built on the airframe's control model by
 //! `mavftc_core::build::estimator` (as the arena builds it).
 
@@ -32,6 +37,10 @@ pub struct EstimatorIn {
 pub struct SurfaceEstimator {
     estimator: Box<dyn FaultEstimator>,
     actuators: ActuatorBank,
+    /// Timestamp (µs) of the last step; None after a reset.
+    last_us: Option<u64>,
+    /// Longest time step before a restart (s).
+    gap_reset_s: f64,
 }
 
 impl SurfaceEstimator {
@@ -45,12 +54,15 @@ impl SurfaceEstimator {
                 &cfg.highgain,
             )?,
             actuators: ActuatorBank::new(airframe, ActuatorModel::Real),
+            last_us: None,
+            gap_reset_s: cfg.companion.gap_reset_s,
         })
     }
 
     /// Forget the estimate (the actuator positions are re-set by the next `dt_s` = 0 step).
     pub fn reset(&mut self) {
         self.estimator.reset();
+        self.last_us = None;
     }
 }
 
@@ -59,8 +71,16 @@ impl Stage for SurfaceEstimator {
     type Out = (Estimate, SurfaceVec);
 
     fn step(&mut self, input: &EstimatorIn, t: Time) -> (Estimate, SurfaceVec) {
-        let u = if t.dt_s > 0.0 {
-            self.actuators.step(&input.u_cmd, t.dt_s)
+        let dt_s = own_dt_s(self.last_us, t);
+        let dt_s = if dt_s > self.gap_reset_s {
+            self.estimator.reset();
+            0.0
+        } else {
+            dt_s
+        };
+        self.last_us = Some(t.sample_us);
+        let u = if dt_s > 0.0 {
+            self.actuators.step(&input.u_cmd, dt_s)
         } else {
             self.actuators.set_positions(&input.u_cmd);
             input.u_cmd
@@ -71,8 +91,19 @@ impl Stage for SurfaceEstimator {
                 gyro_rad_s: input.y,
                 surfaces_rad: u,
             },
-            t.dt_s,
+            dt_s,
         );
         (est, u)
+    }
+}
+
+/// The time step (s) of a stage last stepped at `last_us`: 0 after a reset (`t.dt_s` = 0),
+/// the time since its last step if it was stepped before (longer than `t.dt_s` after a hold),
+/// else `t.dt_s`.
+pub(super) fn own_dt_s(last_us: Option<u64>, t: Time) -> f64 {
+    match last_us {
+        _ if t.dt_s <= 0.0 => 0.0,
+        Some(l) if t.sample_us > l => (t.sample_us - l) as f64 * 1e-6,
+        _ => t.dt_s,
     }
 }

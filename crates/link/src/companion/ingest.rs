@@ -2,28 +2,42 @@
 //! [`Time`] out.
 //!
 //! Inputs: [`Inbound`] messages with their sender (system, component) and local arrival time
-//! `now_s` (s). Kept: the autopilot found by its heartbeat, the latest servo outputs mapped to
+//! `now_s` (s). Kept: the autopilot pinned by [`pin`], the latest servo outputs mapped to
 //! surface deflections (rad, airframe order, through each surface's servo calibration), the
-//! latest attitude (Euler ZYX, rad) and autopilot rate target (rad/s, FRD), the stream
-//! requests and the staleness of the gyro stream.
+//! latest attitude (Euler ZYX, rad) and autopilot rate target (rad/s, FRD), each with its
+//! sender and timestamp, the stream requests and the staleness of the gyro stream.
 //!
 //! Contracts:
-//! - only the autopilot's own telemetry is used (others are counted in `wrong_target`), and no
-//!   gyro sample before its heartbeat;
+//! - only the pinned autopilot's own telemetry is used ([`pin`]: configured or first vehicle
+//!   heartbeat followed by its gyro telemetry, never switched); once pinned, telemetry of
+//!   another system or component is counted (`wrong_system`, `wrong_component`, their sum in
+//!   `wrong_target`) and dropped, as is, before the pinning, gyro telemetry of a sender other
+//!   than the candidates (counted against the oldest); no gyro sample before any vehicle
+//!   heartbeat (`before_heartbeat`);
+//! - [`Ingest::aligned`]: servo outputs or attitude whose timestamp is further than
+//!   `max_sample_age_s` from the gyro sample's are not handed on (counted in `stale_servo`,
+//!   `stale_attitude`). SERVO_OUTPUT_RAW carries a 32-bit µs time that wraps every 71.6 min:
+//!   a servo time below 2³² is compared with the gyro time modulo 2³²;
 //! - a gyro sample from a worse [`GyroSource`] than one seen within the last second is
 //!   dropped; a duplicate timestamp or an older one is dropped; an older one by more than 10 s
 //!   is an autopilot reboot and, like a gap longer than `gap_reset_s`, resets the estimators
 //!   (the admitted sample then has `dt_s` = 0);
-//! - SET_MESSAGE_INTERVAL is asked once a second for each stream until ACKed, 3 tries; an ACK
-//!   (which does not name the message) settles the oldest unsettled request;
+//! - SET_MESSAGE_INTERVAL is asked of the autopilot (or its oldest candidate) once a second
+//!   for each stream until ACKed, 3 tries ([`streams`]); an ACK (which does not name the
+//!   message) from that sender settles the oldest unsettled request;
 //! - no admitted gyro sample for `stale_timeout_s` (local time) makes the link stale until the
 //!   next one.
 
 use super::{Counters, OutputMode, Stage, Time};
 use crate::config::CompanionParams;
 use crate::dialect::MavMessage;
-use crate::mapping::{self, ids, AutopilotKind, GyroSource, Inbound};
+use crate::mapping::{ids, AutopilotKind, GyroSource, Inbound};
 use mavftc_sitl::{Airframe, SurfaceVec, Vec3};
+
+pub mod pin;
+pub mod streams;
+use pin::{Pin, Sender, Source};
+use streams::Streams;
 
 /// A gyro sample as it came (rates in rad/s, FRD; timestamp in µs on the autopilot clock).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -31,6 +45,8 @@ pub struct GyroIn {
     pub time_us: u64,
     pub rates_rad_s: Vec3,
     pub source: GyroSource,
+    /// Sender (system, component).
+    pub from: (u8, u8),
 }
 
 /// What a non-gyro message led to.
@@ -54,12 +70,23 @@ pub struct Admitted {
     pub recovered: bool,
 }
 
+/// The servo outputs and attitude to use with one gyro sample ([`Ingest::aligned`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Aligned {
+    /// Commanded deflections (rad): None if never seen from the autopilot or too old.
+    pub servo: Option<SurfaceVec>,
+    /// Attitude (Euler ZYX, rad): None if never seen from the autopilot or too old.
+    pub attitude: Option<Vec3>,
+    /// The attitude exists but is too old: the diagnoser must not judge.
+    pub attitude_stale: bool,
+}
+
+/// A latest value with its sender and timestamp (µs, autopilot clock).
 #[derive(Debug, Clone, Copy)]
-struct StreamRequest {
-    id: u32,
-    tries: u32,
-    last_try_s: f64,
-    acked: Option<bool>,
+struct Tagged<T> {
+    from: (u8, u8),
+    time_us: u64,
+    value: T,
 }
 
 /// The ingest stage.
@@ -68,41 +95,34 @@ pub struct Ingest {
     airframe: Airframe,
     /// Counts the ingest fields of [`Counters`] (the others stay 0 here).
     counters: Counters,
-    autopilot: Option<(u8, u8, AutopilotKind)>,
+    pin: Pin,
+    /// The announcement of the pinning, until taken.
+    found: Option<(u8, String)>,
     own_ids: (u8, u8),
-    streams: Vec<StreamRequest>,
+    streams: Streams,
     best_source: Option<(GyroSource, f64)>,
     last_gyro_us: Option<u64>,
     last_gyro_rx_s: Option<f64>,
     stale: bool,
-    servo: Option<(u64, SurfaceVec)>,
-    attitude: Option<(u64, Vec3)>,
-    autopilot_target: Option<(u64, Vec3)>,
+    servo: Option<Tagged<SurfaceVec>>,
+    attitude: Option<Tagged<Vec3>>,
+    autopilot_target: Option<Tagged<Vec3>>,
 }
 
 impl Ingest {
     pub fn new(airframe: &Airframe, p: &CompanionParams) -> Self {
-        let streams = [
-            ids::HIGHRES_IMU,
-            ids::ATTITUDE,
-            ids::SERVO_OUTPUT_RAW,
-            ids::ATTITUDE_TARGET,
-        ]
-        .iter()
-        .map(|&id| StreamRequest {
-            id,
-            tries: 0,
-            last_try_s: f64::NEG_INFINITY,
-            acked: None,
-        })
-        .collect();
         Self {
             p: *p,
             airframe: airframe.clone(),
             counters: Counters::default(),
-            autopilot: None,
+            pin: Pin::new(
+                p.autopilot_system_id,
+                p.autopilot_component_id,
+                p.pin_confirm_s,
+            ),
+            found: None,
             own_ids: (p.system_id, p.component_id),
-            streams,
+            streams: Streams::default(),
             best_source: None,
             last_gyro_us: None,
             last_gyro_rx_s: None,
@@ -113,27 +133,39 @@ impl Ingest {
         }
     }
 
-    pub fn counters(&self) -> &Counters {
-        &self.counters
+    /// The ingest counters, with the pinning's.
+    pub fn counters(&self) -> Counters {
+        Counters {
+            foreign_heartbeats: self.pin.counts.foreign_heartbeats,
+            candidates_released: self.pin.counts.candidates_released,
+            ..self.counters
+        }
     }
 
+    /// The pinned autopilot (system, component, kind).
     pub fn autopilot(&self) -> Option<(u8, u8, AutopilotKind)> {
-        self.autopilot
+        self.pin.pinned().map(|s| (s.sys, s.comp, s.kind))
+    }
+
+    /// The announcement of the pinning, once.
+    pub fn take_found(&mut self) -> Option<(u8, String)> {
+        self.found.take()
     }
 
     /// Our (system, component) ids as they go on the wire.
     pub fn header_ids(&self) -> (u8, u8) {
         let sys = if self.own_ids.0 == 0 {
-            self.autopilot.map(|a| a.0).unwrap_or(1)
+            self.pin.primary().map(|a| a.0).unwrap_or(1)
         } else {
             self.own_ids.0
         };
         (sys, self.own_ids.1)
     }
 
-    /// The autopilot's (system, component), (1, 1) before its heartbeat.
+    /// The autopilot's (system, component) (or the oldest candidate's), (1, 1) before any
+    /// vehicle heartbeat.
     pub fn target(&self) -> (u8, u8) {
-        self.autopilot.map(|(s, c, _)| (s, c)).unwrap_or((1, 1))
+        self.pin.primary().unwrap_or((1, 1))
     }
 
     pub fn stale(&self) -> bool {
@@ -145,19 +177,51 @@ impl Ingest {
         self.last_gyro_us
     }
 
-    /// Latest commanded surface deflections (rad), once servo outputs were seen.
-    pub fn servo(&self) -> Option<SurfaceVec> {
-        self.servo.map(|s| s.1)
+    /// The value of `v` if the pinned autopilot sent it.
+    fn own<T: Copy>(&self, v: Option<Tagged<T>>) -> Option<Tagged<T>> {
+        let ap = self.pin.pinned()?;
+        v.filter(|v| v.from == (ap.sys, ap.comp))
     }
 
-    /// Latest attitude (Euler ZYX, rad).
+    /// Latest commanded surface deflections (rad) from the autopilot, whatever their age.
+    pub fn servo(&self) -> Option<SurfaceVec> {
+        self.own(self.servo).map(|s| s.value)
+    }
+
+    /// Latest attitude (Euler ZYX, rad) from the autopilot, whatever its age.
     pub fn attitude(&self) -> Option<Vec3> {
-        self.attitude.map(|a| a.1)
+        self.own(self.attitude).map(|a| a.value)
     }
 
     /// Latest autopilot rate target (rad/s).
     pub fn autopilot_target(&self) -> Option<Vec3> {
-        self.autopilot_target.map(|t| t.1)
+        self.own(self.autopilot_target).map(|t| t.value)
+    }
+
+    /// The servo outputs and attitude to use with the gyro sample at `sample_us` (µs): those
+    /// further than `max_sample_age_s` from it are withheld and counted.
+    pub fn aligned(&mut self, sample_us: u64) -> Aligned {
+        let max_us = self.p.max_sample_age_s * 1e6;
+        let servo = self.own(self.servo);
+        let servo = match servo {
+            Some(s) if age_us(sample_us, s.time_us) > max_us => {
+                self.counters.stale_servo += 1;
+                None
+            }
+            s => s.map(|s| s.value),
+        };
+        let (attitude, attitude_stale) = match self.own(self.attitude) {
+            Some(a) if age_us(sample_us, a.time_us) > max_us => {
+                self.counters.stale_attitude += 1;
+                (None, true)
+            }
+            a => (a.map(|a| a.value), false),
+        };
+        Aligned {
+            servo,
+            attitude,
+            attitude_stale,
+        }
     }
 
     /// Count a value refused by the mapping.
@@ -165,50 +229,24 @@ impl Ingest {
         self.counters.rejected_values += 1;
     }
 
-    /// Take in one message from system `sys`, component `comp`.
-    pub fn observe(&mut self, sys: u8, comp: u8, msg: &Inbound) -> Observed {
+    /// Take in one message from system `sys`, component `comp`, arrived at `now_s` (s).
+    pub fn observe(&mut self, now_s: f64, sys: u8, comp: u8, msg: &Inbound) -> Observed {
+        let from = (sys, comp);
         match msg {
             Inbound::Heartbeat {
                 autopilot,
-                is_vehicle,
+                is_vehicle: true,
                 ..
             } => {
-                if *is_vehicle && self.autopilot.is_none() {
-                    self.autopilot = Some((sys, comp, *autopilot));
-                    return Observed::Notice(6, found_text(*autopilot, sys, comp));
+                let src = Source {
+                    sys,
+                    comp,
+                    kind: *autopilot,
+                };
+                if let Some((severity, text)) = self.pin.on_heartbeat(src, now_s) {
+                    return Observed::Notice(severity, text);
                 }
             }
-            _ if self.autopilot.map(|a| a.0 != sys).unwrap_or(false) => {
-                // Only the autopilot's own telemetry drives the estimators.
-                if matches!(
-                    msg,
-                    Inbound::Gyro { .. }
-                        | Inbound::Servo { .. }
-                        | Inbound::Attitude { .. }
-                        | Inbound::AttitudeTarget { .. }
-                ) {
-                    self.counters.wrong_target += 1;
-                }
-            }
-            Inbound::CommandAck {
-                command,
-                result,
-                target_system,
-                target_component,
-            } if *command == ids::CMD_SET_MESSAGE_INTERVAL
-                && (*target_system == 0 || *target_system == self.header_ids().0)
-                && (*target_component == 0 || *target_component == self.own_ids.1) =>
-            {
-                self.on_interval_ack(*result)
-            }
-            Inbound::Servo { time_us, pwm_us } => self.on_servo(*time_us, pwm_us),
-            Inbound::Attitude { time_us, euler_rad } => {
-                self.attitude = Some((*time_us, *euler_rad))
-            }
-            Inbound::AttitudeTarget {
-                time_us,
-                rates_rad_s,
-            } => self.autopilot_target = Some((*time_us, *rates_rad_s)),
             Inbound::Gyro {
                 time_us,
                 rates_rad_s,
@@ -218,37 +256,79 @@ impl Ingest {
                     time_us: *time_us,
                     rates_rad_s: *rates_rad_s,
                     source: *source,
+                    from,
                 })
+            }
+            Inbound::Servo { .. } | Inbound::Attitude { .. } | Inbound::AttitudeTarget { .. }
+                if !self.admit(sys, comp, now_s) => {}
+            Inbound::Servo { time_us, pwm_us } => self.on_servo(from, *time_us, pwm_us),
+            Inbound::Attitude { time_us, euler_rad } => {
+                self.attitude = Some(Tagged {
+                    from,
+                    time_us: *time_us,
+                    value: *euler_rad,
+                })
+            }
+            Inbound::AttitudeTarget {
+                time_us,
+                rates_rad_s,
+            } => {
+                self.autopilot_target = Some(Tagged {
+                    from,
+                    time_us: *time_us,
+                    value: *rates_rad_s,
+                })
+            }
+            Inbound::CommandAck {
+                command,
+                result,
+                target_system,
+                target_component,
+            } if *command == ids::CMD_SET_MESSAGE_INTERVAL
+                && self.pin.primary() == Some(from)
+                && (*target_system == 0 || *target_system == self.header_ids().0)
+                && (*target_component == 0 || *target_component == self.own_ids.1) =>
+            {
+                self.on_interval_ack(*result)
             }
             _ => {}
         }
         Observed::Nothing
     }
 
-    /// ACKs do not name the message id; assign to the oldest unacked request.
-    fn on_interval_ack(&mut self, result: u8) {
-        if let Some(s) = self
-            .streams
-            .iter_mut()
-            .find(|s| s.acked.is_none() && s.tries > 0)
-        {
-            let ok = result == ids::RESULT_ACCEPTED;
-            s.acked = Some(ok);
-            if ok {
-                self.counters.interval_acks_accepted += 1;
-            } else {
-                self.counters.interval_acks_refused += 1;
+    /// Whether telemetry from (`sys`, `comp`) may be kept: anyone's before the pinning (it is
+    /// used only if the autopilot sent it), only the autopilot's after; others counted.
+    fn admit(&mut self, sys: u8, comp: u8, now_s: f64) -> bool {
+        match self.pin.sender(sys, comp, now_s) {
+            Sender::Autopilot | Sender::Candidate | Sender::Unknown => true,
+            Sender::WrongSystem => {
+                self.counters.wrong_system += 1;
+                self.counters.wrong_target += 1;
+                false
             }
+            Sender::WrongComponent => {
+                self.counters.wrong_component += 1;
+                self.counters.wrong_target += 1;
+                false
+            }
+        }
+    }
+
+    fn on_interval_ack(&mut self, result: u8) {
+        match self.streams.on_ack(result) {
+            Some(true) => self.counters.interval_acks_accepted += 1,
+            Some(false) => self.counters.interval_acks_refused += 1,
+            None => {}
         }
     }
 
     /// Servo outputs to deflections; a PWM value outside a servo's calibration refuses the
     /// whole message (counted), a zero or missing channel leaves its surface at 0.
-    fn on_servo(&mut self, time_us: u64, pwm_us: &[u16; 16]) {
+    fn on_servo(&mut self, from: (u8, u8), time_us: u64, pwm_us: &[u16; 16]) {
         let mut u = SurfaceVec::zeros();
         for (j, s) in self.airframe.surfaces.iter().enumerate() {
             let ch = s.servo.channel as usize;
-            match pwm_us.get(ch - 1).copied() {
+            match pwm_us.get(ch.wrapping_sub(1)).copied() {
                 Some(p) if p != 0 => match s.servo.us_to_rad(p as f64) {
                     Some(r) => u[j] = r,
                     None => {
@@ -259,24 +339,20 @@ impl Ingest {
                 _ => {}
             }
         }
-        self.servo = Some((time_us, u));
+        self.servo = Some(Tagged {
+            from,
+            time_us,
+            value: u,
+        });
     }
 
-    /// Ask for each stream not yet ACKed, once a second, at most 3 times.
+    /// Ask for each stream not yet ACKed ([`streams`]), of the autopilot or else of the
+    /// oldest candidate; candidates without telemetry for `pin_confirm_s` are released here.
     pub fn request_streams(&mut self, now_s: f64, out: &mut Vec<MavMessage>) {
-        if self.autopilot.is_none() {
-            return;
-        }
-        let target = self.target();
-        let rate = self.p.stream_rate_hz;
-        for s in self.streams.iter_mut() {
-            if s.acked.is_none() && s.tries < 3 && now_s - s.last_try_s >= 1.0 {
-                s.tries += 1;
-                s.last_try_s = now_s;
-                if let Some(m) = mapping::set_message_interval(target, s.id, rate) {
-                    out.push(m);
-                }
-            }
+        self.pin.expire(now_s);
+        if let Some(target) = self.pin.primary() {
+            self.streams
+                .request(now_s, target, self.p.stream_rate_hz, out);
         }
     }
 
@@ -350,10 +426,19 @@ impl Stage for Ingest {
 
     /// Admit a gyro sample arrived at `t.now_s` (or drop it, counted).
     fn step(&mut self, g: &GyroIn, t: Time) -> Option<Admitted> {
-        if self.autopilot.is_none() {
-            // Wait for the autopilot's heartbeat before trusting any telemetry.
-            self.counters.before_heartbeat += 1;
-            return None;
+        let (sys, comp) = g.from;
+        match self.pin.sender(sys, comp, t.now_s) {
+            Sender::Autopilot => {}
+            Sender::Candidate => self.found = self.pin.confirm(sys, comp, t.now_s),
+            Sender::Unknown => {
+                // No vehicle heartbeat from this sender: not trusted.
+                self.counters.before_heartbeat += 1;
+                return None;
+            }
+            Sender::WrongSystem | Sender::WrongComponent => {
+                self.admit(sys, comp, t.now_s);
+                return None;
+            }
         }
         if self.superseded(g.source, t.now_s) {
             return None;
@@ -376,12 +461,212 @@ impl Stage for Ingest {
     }
 }
 
-fn found_text(autopilot: AutopilotKind, sys: u8, comp: u8) -> String {
-    let name = match autopilot {
-        AutopilotKind::Px4 => "PX4",
-        AutopilotKind::ArduPilot => "ArduPilot",
-        AutopilotKind::MavftcSitl => "mavftc SITL",
-        AutopilotKind::Other => "generic autopilot",
-    };
-    format!("mavftc: found {name} (sys {sys} comp {comp})")
+/// |`sample_us` − `value_us`| (µs); a value below 2³² µs is compared modulo 2³² (the 32-bit
+/// `time_usec` of SERVO_OUTPUT_RAW wraps every 71.6 min).
+fn age_us(sample_us: u64, value_us: u64) -> f64 {
+    if value_us <= u32::MAX as u64 {
+        ((sample_us as u32).wrapping_sub(value_us as u32) as i32 as f64).abs()
+    } else {
+        (sample_us as f64 - value_us as f64).abs()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::companion::Companion;
+    use crate::config::Config;
+    use crate::dialect::MavMessage;
+
+    fn comp(mode: OutputMode, sets: &[&str]) -> Companion {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let cfg = Config::load(None, &sets).unwrap();
+        Companion::new(Airframe::cao2019(), &cfg, mode).unwrap()
+    }
+
+    fn heartbeat(c: &mut Companion, now: f64, sys: u8, comp: u8, out: &mut Vec<MavMessage>) {
+        let hb = Inbound::Heartbeat {
+            autopilot: AutopilotKind::Px4,
+            is_vehicle: true,
+            custom_mode: 0,
+        };
+        c.on_message(now, sys, comp, &hb, out);
+    }
+
+    /// A gyro sample; what the companion sent in answer.
+    fn gyro(c: &mut Companion, now: f64, from: (u8, u8), t_us: u64, p: f64) -> Vec<MavMessage> {
+        let g = Inbound::Gyro {
+            time_us: t_us,
+            rates_rad_s: Vec3::new(p, 0.0, 0.0),
+            source: GyroSource::HighresImu,
+        };
+        let mut out = Vec::new();
+        c.on_message(now, from.0, from.1, &g, &mut out);
+        out
+    }
+
+    fn servo(c: &mut Companion, now: f64, from: (u8, u8), t_us: u64, pwm: u16) {
+        let s = Inbound::Servo {
+            time_us: t_us,
+            pwm_us: [pwm; 16],
+        };
+        c.on_message(now, from.0, from.1, &s, &mut Vec::new());
+    }
+
+    fn texts(out: &[MavMessage]) -> Vec<String> {
+        out.iter()
+            .filter_map(|m| match m {
+                MavMessage::STATUSTEXT(t) => Some(t.text.to_str().unwrap_or("").to_string()),
+                _ => None,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_foreign_first_heartbeat_does_not_take_the_autopilots_place() {
+        let mut c = comp(OutputMode::Rates, &[]);
+        let mut out = Vec::new();
+        heartbeat(&mut c, 0.0, 2, 1, &mut out);
+        heartbeat(&mut c, 0.1, 1, 1, &mut out);
+        assert_eq!(c.autopilot(), None);
+        gyro(&mut c, 0.2, (1, 1), 1_000, 0.01);
+        assert_eq!(c.autopilot().map(|a| (a.0, a.1)), Some((1, 1)));
+        gyro(&mut c, 0.3, (2, 1), 5_000, 0.5);
+        gyro(&mut c, 0.3, (1, 1), 5_000, 0.01);
+        heartbeat(&mut c, 1.0, 2, 1, &mut out);
+        heartbeat(&mut c, 2.0, 2, 1, &mut out);
+        let k = c.counters();
+        assert_eq!(k.gyro_samples, 2);
+        assert_eq!(
+            (k.wrong_system, k.wrong_component, k.wrong_target),
+            (1, 0, 1)
+        );
+        assert_eq!(k.foreign_heartbeats, 2);
+        let t = texts(&out);
+        assert_eq!(
+            t.iter()
+                .filter(|t| t.contains("ignoring vehicle sys 2"))
+                .count(),
+            1,
+            "{t:?}"
+        );
+        assert_eq!(k.setpoints_sent, 2);
+    }
+
+    #[test]
+    fn the_configured_autopilot_is_the_only_one() {
+        let mut c = comp(
+            OutputMode::Monitor,
+            &[
+                "companion.autopilot_system_id=3",
+                "companion.autopilot_component_id=1",
+            ],
+        );
+        let mut out = Vec::new();
+        heartbeat(&mut c, 0.0, 1, 1, &mut out);
+        gyro(&mut c, 0.1, (1, 1), 1_000, 0.0);
+        assert_eq!(c.autopilot(), None);
+        assert_eq!(c.counters().before_heartbeat, 1);
+        heartbeat(&mut c, 0.2, 3, 1, &mut out);
+        out.extend(gyro(&mut c, 0.3, (3, 1), 2_000, 0.0));
+        assert_eq!(c.autopilot().map(|a| (a.0, a.1)), Some((3, 1)));
+        assert!(texts(&out)
+            .iter()
+            .any(|t| t.contains("found PX4 (sys 3 comp 1)")));
+    }
+
+    #[test]
+    fn another_components_telemetry_is_ignored_and_counted() {
+        let mut c = comp(OutputMode::Monitor, &[]);
+        let mut out = Vec::new();
+        heartbeat(&mut c, 0.0, 1, 1, &mut out);
+        for k in 0..50u64 {
+            let (now, t) = (k as f64 * 0.004, 1_000 + k * 4_000);
+            servo(&mut c, now, (1, 1), t, 1500);
+            gyro(&mut c, now, (1, 1), t, 0.0);
+            servo(&mut c, now, (1, 99), t, 2000);
+            gyro(&mut c, now, (1, 99), t + 1, 3.0);
+        }
+        let k = c.counters();
+        assert_eq!(k.gyro_samples, 50);
+        assert_eq!(k.wrong_component, 2 * 50, "{k:?}");
+        assert_eq!(k.wrong_system, 0);
+        assert_eq!(c.ingest.servo(), Some(SurfaceVec::zeros()));
+        assert_eq!(k.stale_servo, 0);
+    }
+
+    #[test]
+    fn stale_servo_outputs_hold_the_estimator_and_stale_attitude_the_diagnosis() {
+        let mut c = comp(OutputMode::Monitor, &[]);
+        let mut out = Vec::new();
+        heartbeat(&mut c, 0.0, 1, 1, &mut out);
+        servo(&mut c, 0.0, (1, 1), 1_000, 1900);
+        let att = Inbound::Attitude {
+            time_us: 1_000,
+            euler_rad: Vec3::zeros(),
+        };
+        c.on_message(0.0, 1, 1, &att, &mut out);
+        gyro(&mut c, 0.0, (1, 1), 1_000, 0.0);
+        gyro(&mut c, 0.004, (1, 1), 5_000, 0.0);
+        let f = c.fault_estimate();
+        // 100 ms later (the limit) still used; beyond it withheld and counted.
+        gyro(&mut c, 0.1, (1, 1), 101_000, 0.0);
+        assert_eq!(
+            (c.counters().stale_servo, c.counters().stale_attitude),
+            (0, 0)
+        );
+        assert_ne!(c.fault_estimate(), f);
+        let f = c.fault_estimate();
+        for k in 1..=20u64 {
+            gyro(
+                &mut c,
+                0.1 + k as f64 * 0.004,
+                (1, 1),
+                101_000 + k * 4_000,
+                0.0,
+            );
+        }
+        assert_eq!(c.counters().stale_servo, 20);
+        assert_eq!(c.fault_estimate(), f, "the estimator held");
+        // Fresh servo outputs, old attitude: the estimator runs, the diagnoser holds.
+        servo(&mut c, 0.2, (1, 1), 185_000, 1900);
+        gyro(&mut c, 0.2, (1, 1), 185_000, 0.0);
+        assert_ne!(c.fault_estimate(), f);
+        assert_eq!(c.counters().stale_attitude, 21);
+    }
+
+    #[test]
+    fn ages_are_overflow_safe_and_follow_the_32_bit_servo_clock() {
+        assert_eq!(age_us(5_000, 1_000), 4_000.0);
+        assert_eq!(age_us(1_000, 5_000), 4_000.0);
+        // SERVO_OUTPUT_RAW time_usec wrapped: 2³² + 500 µs against 4 294 966 296 (2³² − 1000).
+        assert_eq!(age_us((1 << 32) + 500, (1 << 32) - 1000), 1_500.0);
+        assert_eq!(age_us((1 << 32) + 500, 4_000), 3_500.0);
+        assert!(age_us(u64::MAX, (1 << 40) + 1) > 1e18);
+        assert_eq!(age_us(u64::MAX, u64::MAX), 0.0);
+    }
+
+    #[test]
+    fn wire_timestamps_near_the_top_of_the_clock_do_not_panic() {
+        let mut c = comp(OutputMode::Rates, &[]);
+        let mut out = Vec::new();
+        heartbeat(&mut c, 0.0, 1, 1, &mut out);
+        for (k, t) in [u64::MAX - 8_000, u64::MAX - 4_000, u64::MAX, 0, 4_000]
+            .into_iter()
+            .enumerate()
+        {
+            let now = k as f64 * 0.004;
+            let s = Inbound::Servo {
+                time_us: t,
+                pwm_us: [1500; 16],
+            };
+            c.on_message(now, 1, 1, &s, &mut out);
+            gyro(&mut c, now, (1, 1), t, 0.0);
+            c.on_tick(now, &mut out);
+        }
+        // MAX − 8000, − 4000, MAX admitted; 0 is a reboot (reset), 4000 follows it.
+        assert_eq!(c.counters().gyro_samples, 5);
+        assert_eq!(c.counters().gap_resets, 1);
+        assert_eq!(c.counters().faults_declared, 0);
+    }
 }

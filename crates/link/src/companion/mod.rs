@@ -25,18 +25,21 @@
 //!
 //! 1. [`ingest`] (`ingest.rs`): messages other than gyro samples update the latest servo
 //!    outputs (mapped to deflections through the airframe's servo calibration), attitude and
-//!    autopilot rate target, find the autopilot by its heartbeat and settle the stream
-//!    requests' ACKs. A gyro sample (HIGHRES_IMU preferred, then SCALED_IMU, then ATTITUDE
-//!    rates) is admitted or dropped: before the autopilot's heartbeat, from a worse source
-//!    than one seen within 1 s, a duplicate timestamp or an older one are counted and dropped;
-//!    a gap longer than `gap_reset_s` (or an autopilot reboot) asks for a reset of the
-//!    estimators. The admitted sample carries its [`Time`] (`dt` = 0 after a reset).
-//! 2. [`estimator`] (`estimator.rs`), only once servo outputs are known: the surface
+//!    autopilot rate target, pin the autopilot (configured ids, or the first vehicle heartbeat
+//!    followed by its gyro telemetry; never switched) and settle the stream requests' ACKs.
+//!    A gyro sample (HIGHRES_IMU preferred, then SCALED_IMU, then ATTITUDE rates) is admitted
+//!    or dropped: from a sender without a vehicle heartbeat or other than the pinned
+//!    autopilot, from a worse source than one seen within 1 s, a duplicate timestamp or an
+//!    older one are counted and dropped; a gap longer than `gap_reset_s` (or an autopilot
+//!    reboot) asks for a reset of the estimators. The admitted sample carries its [`Time`]
+//!    (`dt` = 0 after a reset); servo outputs and attitude further than `max_sample_age_s`
+//!    from it are withheld (counted).
+//! 2. [`estimator`] (`estimator.rs`), only with servo outputs of that age: the surface
 //!    deflections pass through the airframe's actuator model, then the configured fault
-//!    estimator (`companion.estimator`) on the airframe model gives f̂.
+//!    estimator (`companion.estimator`) on the airframe model gives f̂; without them it holds.
 //! 3. [`diagnoser`] (`diagnoser.rs`): after `warmup_s` from a start or reset, the configured
-//!    diagnoser (`companion.diagnoser`) turns f̂ into a [`Diagnosis`]; before that the last
-//!    one is held.
+//!    diagnoser (`companion.diagnoser`) turns f̂ into a [`Diagnosis`]; before that, and while
+//!    the attitude is too old, the last one is held.
 //! 4. [`supervisor`] (`supervisor.rs`): the supervisor state machine advances on the
 //!    diagnosis and the authority shortfall seen beside the autopilot.
 //! 5. [`reports`] (`reports.rs`): STATUSTEXT for a supervisor transition, an event for a
@@ -131,7 +134,20 @@ pub struct Counters {
     pub out_of_order: u64,
     pub gap_resets: u64,
     pub rejected_values: u64,
+    /// Telemetry from another sender than the autopilot once pinned (the sum of the next two).
     pub wrong_target: u64,
+    /// ... from another system.
+    pub wrong_system: u64,
+    /// ... from the autopilot's system but another component.
+    pub wrong_component: u64,
+    /// Vehicle heartbeats of a sender that is not (cannot become) the autopilot.
+    pub foreign_heartbeats: u64,
+    /// Candidate autopilots released for want of gyro telemetry within `pin_confirm_s`.
+    pub candidates_released: u64,
+    /// Gyro samples whose servo outputs were older than `max_sample_age_s` (estimator held).
+    pub stale_servo: u64,
+    /// Gyro samples whose attitude was older than `max_sample_age_s` (diagnosis held).
+    pub stale_attitude: u64,
     pub superseded_source: u64,
     pub setpoints_sent: u64,
     pub status_sent: u64,
@@ -210,7 +226,7 @@ impl Companion {
             status_sent: r.status_sent,
             statustext_sent: r.statustext_sent,
             faults_declared: r.faults_declared,
-            ..*self.ingest.counters()
+            ..self.ingest.counters()
         }
     }
 
@@ -249,7 +265,7 @@ impl Companion {
         out: &mut Vec<MavMessage>,
     ) {
         self.reports.start(now_s);
-        match self.ingest.observe(sys, comp, msg) {
+        match self.ingest.observe(now_s, sys, comp, msg) {
             Observed::Nothing => {}
             Observed::Notice(severity, text) => self.say(now_s, severity, text, out),
             Observed::Gyro(g) => self.on_gyro(now_s, &g, out),
@@ -299,6 +315,9 @@ impl Companion {
         else {
             return;
         };
+        if let Some((severity, text)) = self.ingest.take_found() {
+            self.say(now_s, severity, text, out);
+        }
         if reset {
             self.reset_estimators();
         }
@@ -312,8 +331,9 @@ impl Companion {
         }
         self.latest.y = g.rates_rad_s;
         self.latest.t_us = g.time_us;
-        if let Some(u_cmd) = self.ingest.servo() {
-            self.monitor(g.rates_rad_s, u_cmd, t, out);
+        let aligned = self.ingest.aligned(g.time_us);
+        if let Some(u_cmd) = aligned.servo {
+            self.monitor(g.rates_rad_s, u_cmd, aligned, t, out);
         }
         self.command(g.rates_rad_s, t, out);
     }
@@ -323,6 +343,7 @@ impl Companion {
         &mut self,
         y: Vec3,
         u_cmd: mavftc_sitl::SurfaceVec,
+        aligned: ingest::Aligned,
         t: Time,
         out: &mut Vec<MavMessage>,
     ) {
@@ -332,7 +353,8 @@ impl Companion {
             est,
             y,
             u,
-            attitude: self.ingest.attitude(),
+            attitude: aligned.attitude,
+            attitude_stale: aligned.attitude_stale,
         };
         let diag = self.diagnoser.step(&input, t);
         self.latest.diag = diag;

@@ -122,8 +122,12 @@ fn rates(name: &'static str, p: f32, q: f32, r: f32) -> Result<Vec3, Reject> {
     Ok(v)
 }
 
+/// A char field as text: the bytes before the first NUL, invalid UTF-8 (e.g. a character
+/// split by a sender's cut) replaced by U+FFFD rather than the whole text dropped.
 fn text<const N: usize>(c: &mavlink_core::types::CharArray<N>) -> String {
-    c.to_str().unwrap_or("").trim_end_matches('\0').to_string()
+    let bytes: &[u8; N] = c;
+    let end = bytes.iter().position(|&b| b == 0).unwrap_or(N);
+    String::from_utf8_lossy(&bytes[..end]).into_owned()
 }
 
 /// µs since boot from a `time_boot_ms` field.

@@ -22,6 +22,16 @@ pub use inbound::*;
 pub use outbound::*;
 pub use telemetry::*;
 
+/// The longest prefix of `s` of at most `max_bytes` bytes that ends on a char boundary (a
+/// MAVLink char field holds bytes; a UTF-8 character is never split).
+pub fn cut(s: &str, max_bytes: usize) -> &str {
+    let mut end = s.len().min(max_bytes);
+    while !s.is_char_boundary(end) {
+        end -= 1;
+    }
+    &s[..end]
+}
+
 /// MAVLink ids the companion and SITL compare with, as plain integers: message ids (the
 /// generated messages' `ID`), MAV_CMD values (`u32`) and MAV_RESULT values (`u8`).
 pub mod ids {
@@ -71,6 +81,60 @@ mod tests {
             ..Default::default()
         };
         assert!(decode(&MavMessage::SERVO_OUTPUT_RAW(s)).is_err());
+    }
+
+    #[test]
+    fn text_fields_are_cut_on_char_boundaries() {
+        assert_eq!(cut("abc", 10), "abc");
+        assert_eq!(cut("", 0), "");
+        // "é" is 2 bytes, "€" 3: a 10-byte cut never splits them.
+        assert_eq!(cut("aaaaaaaaaé", 10), "aaaaaaaaa");
+        assert_eq!(cut("€€€€", 10), "€€€");
+        let nv = named_value(0, "déviation€€", 1.0);
+        let MavMessage::NAMED_VALUE_FLOAT(m) = &nv else {
+            panic!()
+        };
+        assert_eq!(m.name.to_str().unwrap(), "déviation");
+        let pv = param_value("ééééééééé", 1.0, 0, 1);
+        let MavMessage::PARAM_VALUE(m) = &pv else {
+            panic!()
+        };
+        assert_eq!(m.param_id.to_str().unwrap(), "éééééééé");
+        let st = status_text(6, &"ü".repeat(40));
+        let MavMessage::STATUSTEXT(m) = &st else {
+            panic!()
+        };
+        assert_eq!(m.text.to_str().unwrap(), "ü".repeat(25));
+    }
+
+    #[test]
+    fn inbound_text_with_a_split_character_keeps_its_valid_part() {
+        // 9 bytes of ASCII and the first byte of "é": invalid UTF-8 at the end.
+        let mut name = [0u8; 10];
+        name[..9].copy_from_slice(b"aaaaaaaaa");
+        name[9] = 0xC3;
+        let m = d::NAMED_VALUE_FLOAT_DATA {
+            time_boot_ms: 0,
+            value: 2.0,
+            name: name.into(),
+        };
+        match decode(&MavMessage::NAMED_VALUE_FLOAT(m)) {
+            Ok(Inbound::NamedValueFloat { name, value }) => {
+                assert_eq!(name, "aaaaaaaaa\u{FFFD}");
+                assert_eq!(value, 2.0);
+            }
+            other => panic!("{other:?}"),
+        }
+        let mut text = [0xFFu8; 50];
+        text[0] = b'A';
+        let m = d::STATUSTEXT_DATA {
+            text: text.into(),
+            ..Default::default()
+        };
+        assert!(matches!(
+            decode(&MavMessage::STATUSTEXT(m)),
+            Ok(Inbound::StatusText { text, .. }) if text.starts_with('A')
+        ));
     }
 
     #[test]

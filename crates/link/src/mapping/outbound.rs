@@ -41,24 +41,20 @@ pub fn sitl_heartbeat(mode: u32, armed: bool) -> MavMessage {
 
 /// STATUSTEXT (text cut to 50 bytes on a char boundary; an unknown severity is INFO).
 pub fn status_text(severity: u8, msg: &str) -> MavMessage {
-    let mut end = msg.len().min(50);
-    while !msg.is_char_boundary(end) {
-        end -= 1;
-    }
     MavMessage::STATUSTEXT(d::STATUSTEXT_DATA {
         severity: d::MavSeverity::from_u8(severity).unwrap_or(d::MavSeverity::MAV_SEVERITY_INFO),
-        text: msg[..end].into(),
+        text: super::cut(msg, 50).into(),
         id: 0,
         chunk_seq: 0,
     })
 }
 
-/// NAMED_VALUE_FLOAT (name at most 10 characters).
+/// NAMED_VALUE_FLOAT (name cut to 10 bytes on a char boundary).
 pub fn named_value(time_boot_ms: u32, name: &str, value: f64) -> MavMessage {
     MavMessage::NAMED_VALUE_FLOAT(d::NAMED_VALUE_FLOAT_DATA {
         time_boot_ms,
         value: value as f32,
-        name: name[..name.len().min(10)].into(),
+        name: super::cut(name, 10).into(),
     })
 }
 

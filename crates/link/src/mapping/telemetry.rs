@@ -90,13 +90,13 @@ pub fn sys_status(gyro_healthy: bool, load_permille: u16) -> MavMessage {
     })
 }
 
-/// PARAM_VALUE (REAL32).
+/// PARAM_VALUE (REAL32; id cut to 16 bytes on a char boundary).
 pub fn param_value(id: &str, value: f32, index: u16, count: u16) -> MavMessage {
     MavMessage::PARAM_VALUE(d::PARAM_VALUE_DATA {
         param_value: value,
         param_count: count,
         param_index: index,
-        param_id: id[..id.len().min(16)].into(),
+        param_id: super::cut(id, 16).into(),
         param_type: d::MavParamType::MAV_PARAM_TYPE_REAL32,
     })
 }

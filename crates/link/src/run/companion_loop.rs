@@ -74,17 +74,22 @@ impl Edge {
                 m,
                 MavMessage::SET_ATTITUDE_TARGET(_) | MavMessage::COMMAND_LONG(_)
             ) {
-                if !setpoint && matches!(m, MavMessage::SET_ATTITUDE_TARGET(_)) {
+                let is_setpoint = matches!(m, MavMessage::SET_ATTITUDE_TARGET(_));
+                if is_setpoint {
                     self.ready.record_s(rx.elapsed().as_secs_f64());
                 }
                 self.sender.send_one(&mut self.link, ids, &m).await;
-                setpoint |= matches!(m, MavMessage::SET_ATTITUDE_TARGET(_));
+                // Every setpoint is counted (a datagram packing several gyro samples yields
+                // several), not one per datagram.
+                if is_setpoint {
+                    self.latency.record_s(rx.elapsed().as_secs_f64());
+                }
+                setpoint |= is_setpoint;
             } else {
                 queue_low(&mut self.low, m, &mut self.reports_dropped);
             }
         }
         if setpoint {
-            self.latency.record_s(rx.elapsed().as_secs_f64());
             self.arrivals.on_arrival(rx);
         }
     }

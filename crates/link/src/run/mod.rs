@@ -68,7 +68,8 @@ pub struct RunSummary {
     pub unsent_no_peer_bytes: u64,
     pub autopilot: Option<String>,
     pub final_state: String,
-    /// Datagram received → its setpoint sent, measured in this process (µs).
+    /// Datagram received → each setpoint computed from it sent, measured in this process (µs);
+    /// one entry per setpoint (a datagram packing several gyro samples gives several).
     pub setpoint_latency: LatencySummary,
     /// Datagram received → its setpoint encoded and about to be sent (µs): the part of
     /// `setpoint_latency` that is ours rather than the operating system's `send`.
@@ -96,6 +97,7 @@ impl RunSummary {
         eprintln!("  bad input: CRC {} | unknown id {} | malformed {} | skipped bytes {} | rejected values {} | wrong source {}", f.crc_errors, f.unknown_ids, f.malformed, f.bytes_skipped, self.counters.rejected_values, self.counters.wrong_target);
         let c = &self.counters;
         eprintln!("  gyro samples {} (duplicates {}, out of order {}, gap resets {}, superseded source {})", c.gyro_samples, c.duplicates, c.out_of_order, c.gap_resets, c.superseded_source);
+        eprintln!("  source: before heartbeat {} | wrong system {} | wrong component {} | foreign heartbeats {} | candidates released {}; stale servo {} | stale attitude {}", c.before_heartbeat, c.wrong_system, c.wrong_component, c.foreign_heartbeats, c.candidates_released, c.stale_servo, c.stale_attitude);
         eprintln!("  setpoints sent {}; reports {}; STATUSTEXT {}; telemetry losses {}; faults declared {}", c.setpoints_sent, c.status_sent, c.statustext_sent, c.telemetry_losses, c.faults_declared);
         eprintln!(
             "  stream requests accepted {} refused {}",

@@ -37,6 +37,9 @@ use mavftc_sitl::sim::Simulator;
 use mavftc_sitl::{Airframe, Vec3};
 use streams::Stream;
 
+/// Trace rows reserved at start (a longer trace grows as it fills).
+const TRACE_PREALLOC_ROWS: usize = 1 << 16;
+
 /// The SITL autopilot with its MAVLink face.
 pub struct SitlAutopilot {
     ap: Autopilot,
@@ -53,14 +56,17 @@ pub struct SitlAutopilot {
     /// (system, component) of the sender of the message being handled (ACK target).
     pub sender: (u8, u8),
     pub setpoints_received: u64,
-    /// Trace at 50 Hz: (t, true rates, scripted reference rates, mode).
+    /// Trace at 50 Hz: (t, true rates, scripted reference rates, mode); at most
+    /// `SitlOptions::trace_rows` rows (the first ones), none by default.
     pub trace: Vec<(f64, Vec3, Vec3, u8)>,
+    trace_rows: usize,
 }
 
 impl SitlAutopilot {
     pub fn new(af: Airframe, opts: SitlOptions) -> Self {
         let streams = streams::default_streams(opts.stream_rate_hz);
         let params = params::table(&opts);
+        let trace_rows = opts.trace_rows;
         Self {
             ap: Autopilot::new(af, opts),
             streams,
@@ -70,7 +76,8 @@ impl SitlAutopilot {
             lockstep_sample_ms: 0,
             sender: (0, 0),
             setpoints_received: 0,
-            trace: Vec::new(),
+            trace: Vec::with_capacity(trace_rows.min(TRACE_PREALLOC_ROWS)),
+            trace_rows,
         }
     }
 
@@ -101,10 +108,10 @@ impl SitlAutopilot {
         self.record(&s);
     }
 
-    /// The 50 Hz trace (at most 10⁶ rows) and the tracking error after t = 2 s.
+    /// The 50 Hz trace (at most `trace_rows` rows) and the tracking error after t = 2 s.
     fn record(&mut self, s: &StepSample) {
         let k = (s.t_s / PHYSICS_DT_S).round() as u64;
-        if k % 20 == 0 && self.trace.len() < 1_000_000 {
+        if k % 20 == 0 && self.trace.len() < self.trace_rows {
             self.trace
                 .push((s.t_s, s.rates_rad_s, s.scripted_rad_s, s.mode as u8));
         }
