@@ -3,6 +3,8 @@
 //! with `mod common;` and uses the part it needs.
 #![allow(dead_code)]
 
+pub mod fake_ap;
+
 use std::path::PathBuf;
 use std::process::Command;
 

@@ -1,0 +1,172 @@
+//! A scripted autopilot over real loopback UDP: the built-in SITL's MAVLink face stepped by
+//! the test (sans-IO), its telemetry packed into datagrams with a chosen header, a companion
+//! (`mavftc run` logic, `udpin:`) in its own thread, and hooks to rewrite or add frames.
+
+use mavftc::config::Config;
+use mavftc::link::companion::OutputMode;
+use mavftc::link::dialect::MavMessage;
+use mavftc::link::frame::{encode, FrameParser};
+use mavftc::link::mapping;
+use mavftc::link::run::RunSummary;
+use mavftc::link::sitl_face::{SitlAutopilot, SitlOptions};
+use mavftc::link::transport::Address;
+use mavftc::sitl::Airframe;
+use mavlink_core::MavHeader;
+use std::net::UdpSocket;
+use std::time::{Duration, Instant};
+
+/// The companion under test in its own thread.
+pub struct CompanionUnderTest {
+    pub port: u16,
+    stop: tokio::sync::oneshot::Sender<()>,
+    thread: std::thread::JoinHandle<RunSummary>,
+}
+
+impl CompanionUnderTest {
+    pub fn start(cfg: Config, mode: OutputMode) -> Self {
+        let port = super::free_udp_port();
+        let (stop, stop_rx) = tokio::sync::oneshot::channel::<()>();
+        let thread = std::thread::spawn(move || {
+            let rt = super::runtime();
+            let addr: Address = format!("udpin:127.0.0.1:{port}").parse().unwrap();
+            rt.block_on(mavftc::link::run::run_companion(
+                &addr,
+                Airframe::cao2019(),
+                &cfg,
+                mode,
+                None,
+                async {
+                    let _ = stop_rx.await;
+                },
+            ))
+            .unwrap()
+        });
+        std::thread::sleep(Duration::from_millis(150));
+        Self { port, stop, thread }
+    }
+
+    pub fn stop(self) -> RunSummary {
+        self.stop.send(()).unwrap();
+        self.thread.join().unwrap()
+    }
+}
+
+/// What came back from the companion.
+#[derive(Debug, Default)]
+pub struct Heard {
+    pub setpoints: u64,
+    pub ftc_status: u64,
+    pub texts: Vec<String>,
+}
+
+/// The scripted autopilot: a SITL face, a socket and a sequence number.
+pub struct FakeAutopilot {
+    pub ap: SitlAutopilot,
+    sock: UdpSocket,
+    peer: String,
+    seq: u8,
+    parser: FrameParser,
+    pub heard: Heard,
+}
+
+impl FakeAutopilot {
+    pub fn new(port: u16) -> Self {
+        let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
+        sock.set_read_timeout(Some(Duration::from_millis(2)))
+            .unwrap();
+        Self {
+            ap: SitlAutopilot::new(Airframe::cao2019(), SitlOptions::default()),
+            sock,
+            peer: format!("127.0.0.1:{port}"),
+            seq: 0,
+            parser: FrameParser::new(),
+            heard: Heard::default(),
+        }
+    }
+
+    /// Frames of `msgs` with header (`sys`, `comp`) appended to `buf`.
+    pub fn frames(&mut self, sys: u8, comp: u8, msgs: &[MavMessage], buf: &mut Vec<u8>) {
+        for m in msgs {
+            let h = MavHeader {
+                system_id: sys as u32,
+                component_id: comp,
+                sequence: self.seq,
+            };
+            self.seq = self.seq.wrapping_add(1);
+            encode(h, m, buf);
+        }
+    }
+
+    /// One datagram of `msgs` from (`sys`, `comp`).
+    pub fn send(&mut self, sys: u8, comp: u8, msgs: &[MavMessage]) {
+        let mut buf = Vec::new();
+        self.frames(sys, comp, msgs, &mut buf);
+        self.sock.send_to(&buf, &self.peer).unwrap();
+    }
+
+    /// Read what the companion sent until `n` more setpoints came or `timeout` passed; the
+    /// setpoints go to the SITL face.
+    pub fn hear(&mut self, n: u64, timeout: Duration) {
+        let until = Instant::now() + timeout;
+        let want = self.heard.setpoints + n;
+        let mut buf = [0u8; 65536];
+        while self.heard.setpoints < want && Instant::now() < until {
+            let Ok(len) = self.sock.recv(&mut buf) else {
+                continue;
+            };
+            self.parser.push(&buf[..len]);
+            while let Some((_, m, _)) = self.parser.next_frame() {
+                match &m {
+                    MavMessage::SET_ATTITUDE_TARGET(_) => self.heard.setpoints += 1,
+                    MavMessage::FTC_STATUS(_) => self.heard.ftc_status += 1,
+                    MavMessage::STATUSTEXT(t) => self
+                        .heard
+                        .texts
+                        .push(t.text.to_str().unwrap_or("").to_string()),
+                    _ => {}
+                }
+                if let Ok(inb) = mapping::decode(&m) {
+                    let mut out = Vec::new();
+                    self.ap.on_message(&inb, &mut out);
+                }
+            }
+        }
+    }
+
+    /// Fly `sim_s` of simulated time as system 1 component 1, `imu_per_datagram` IMU samples
+    /// packed to a datagram, waiting for their setpoints (rates mode) before going on.
+    /// `edit(t_s, msgs, extra)` may rewrite the SITL's messages and append frames of its own
+    /// (sys, comp, message). Returns the IMU samples sent.
+    pub fn fly(
+        &mut self,
+        sim_s: f64,
+        imu_per_datagram: u64,
+        mut edit: impl FnMut(f64, &mut Vec<MavMessage>, &mut Vec<(u8, u8, MavMessage)>),
+    ) -> u64 {
+        let (mut sent, mut pending) = (0u64, 0u64);
+        let (mut msgs, mut extra, mut buf) = (Vec::new(), Vec::new(), Vec::new());
+        while self.ap.t_s() < sim_s {
+            let mut out = Vec::new();
+            self.ap.step(&mut out);
+            if self.ap.streams_due(&mut out) {
+                pending += 1;
+            }
+            msgs.extend(out);
+            if pending < imu_per_datagram {
+                continue;
+            }
+            edit(self.ap.t_s(), &mut msgs, &mut extra);
+            self.frames(1, 1, &msgs, &mut buf);
+            for (s, c, m) in extra.drain(..) {
+                self.frames(s, c, &[m], &mut buf);
+            }
+            self.sock.send_to(&buf, &self.peer).unwrap();
+            buf.clear();
+            msgs.clear();
+            sent += pending;
+            self.hear(pending, Duration::from_millis(500));
+            pending = 0;
+        }
+        sent
+    }
+}
