@@ -77,7 +77,8 @@ pub struct RunSummary {
     pub recv_errors: u64,
     pub autopilot: Option<String>,
     pub final_state: String,
-    /// Datagram received → its setpoint sent, measured in this process (µs).
+    /// Datagram received → each setpoint computed from it sent, measured in this process (µs);
+    /// one entry per setpoint (a datagram packing several gyro samples gives several).
     pub setpoint_latency: LatencySummary,
     /// Datagram received → its setpoint encoded and about to be sent (µs): the part of
     /// `setpoint_latency` that is ours rather than the operating system's `send`.
@@ -107,6 +108,7 @@ impl RunSummary {
         eprintln!("  link: lost {} | restored {} | failed attempts {} | bytes dropped while down {} | receive errors {}", k.disconnects, k.reconnects, k.connect_failures, k.unsent_link_down_bytes, self.recv_errors);
         let c = &self.counters;
         eprintln!("  gyro samples {} (duplicates {}, out of order {}, gap resets {}, superseded source {})", c.gyro_samples, c.duplicates, c.out_of_order, c.gap_resets, c.superseded_source);
+        eprintln!("  source: before heartbeat {} | wrong system {} | wrong component {} | foreign heartbeats {} | candidates released {}; stale servo {} | stale attitude {}", c.before_heartbeat, c.wrong_system, c.wrong_component, c.foreign_heartbeats, c.candidates_released, c.stale_servo, c.stale_attitude);
         eprintln!("  setpoints sent {}; reports {}; STATUSTEXT {}; telemetry losses {}; faults declared {}", c.setpoints_sent, c.status_sent, c.statustext_sent, c.telemetry_losses, c.faults_declared);
         eprintln!(
             "  stream requests accepted {} refused {}",
