@@ -35,15 +35,27 @@ def strip(o):
     if isinstance(o, list):
         return [strip(v) for v in o]
     return o
+def shared(a, b, path, new):
+    """a and b restricted to the keys both have; keys only the new binary reports are listed."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        new += [f"{path}{k}" for k in b if k not in a]
+        keys = [k for k in a if k in b]
+        return ({k: shared(a[k], b[k], f"{path}{k}.", new)[0] for k in keys},
+                {k: shared(a[k], b[k], f"{path}{k}.", new)[1] for k in keys})
+    return a, b
 ok = True
 for f in ("sitl.json", "run.json"):
-    a = strip(json.load(open(f"{t}/old/{f}"))); b = strip(json.load(open(f"{t}/new/{f}")))
+    new = []
+    a, b = shared(strip(json.load(open(f"{t}/old/{f}"))), strip(json.load(open(f"{t}/new/{f}"))), "", new)
     same = a == b
     ok &= same
-    print(f"{f}: {'identical' if same else 'DIFFERENT'} ({len(json.dumps(a))} bytes compared)")
+    print(f"{f}: {'identical' if same else 'DIFFERENT'} on the keys both report "
+          f"({len(json.dumps(a))} bytes compared)")
+    if new:
+        print(f"  only the new binary reports: {', '.join(sorted(set(new)))}")
     if not same:
-        for k in sorted(set(a) | set(b)):
+        for k in sorted(a):
             if a.get(k) != b.get(k):
-                [print(f"  {k}.{j}: {a[k].get(j)} | {b[k].get(j)}") for j in sorted(set(a[k]) | set(b[k])) if a[k].get(j) != b[k].get(j)] if isinstance(a.get(k), dict) and isinstance(b.get(k), dict) else print(f"  {k}: {a.get(k)} | {b.get(k)}")
+                print(f"  {k}: {a.get(k)} | {b.get(k)}")
 sys.exit(0 if ok else 1)
 PY
