@@ -446,11 +446,25 @@ fn fuzz_the_framer_mapping_and_companion() {
         .and_then(|v| v.parse().ok())
         .unwrap_or(2000);
     let fields = field_messages();
-    let mut runner = TestRunner::new(PtConfig {
+    // Seeded (MAVFTC_FUZZ_SEED, default 1): a CI run is reproducible; the long mode can be
+    // rerun with other seeds.
+    let seed: u64 = std::env::var("MAVFTC_FUZZ_SEED")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1);
+    let mut seed_bytes = [0u8; 32];
+    seed_bytes[..8].copy_from_slice(&seed.to_le_bytes());
+    let rng = proptest::test_runner::TestRng::from_seed(
+        proptest::test_runner::RngAlgorithm::ChaCha,
+        &seed_bytes,
+    );
+    let config = PtConfig {
         cases,
         failure_persistence: None,
         ..PtConfig::default()
-    });
+    };
+    let mut runner = TestRunner::new_with_rng(config, rng);
+    println!("fuzz: seed {seed} (MAVFTC_FUZZ_SEED), {cases} cases (MAVFTC_FUZZ_CASES)");
     let state = std::cell::RefCell::new((fuzz_companion(), 0.0f64, Tally::default()));
     let rss0 = rss_kb();
     let rss_warm = std::cell::Cell::new(0u64);
@@ -715,4 +729,29 @@ async fn tcpin_accepts_the_next_client_after_one_leaves() {
     let s = server.stats();
     println!("tcpin: {s:?}");
     assert_eq!((s.disconnects, s.reconnects), (3, 2));
+}
+
+/// Found by the long fuzz mode: garbage whose v1 candidate (len 62, id 62) passes the CRC-16
+/// over 70 bytes that include a clean frame, but whose payload does not decode. Its length
+/// must not be trusted: the clean frame inside it is still returned.
+#[test]
+fn a_crc_collision_that_does_not_decode_hides_no_frame() {
+    let case = Case {
+        units: vec![
+            Unit::Garbage(vec![254, 62, 79, 231, 191]),
+            Unit::Garbage(vec![124, 110, 239, 119, 131, 50, 252, 150]),
+            Unit::Garbage(vec![
+                189, 178, 176, 10, 188, 62, 162, 171, 161, 20, 88, 50, 16, 253, 34, 150, 102, 200,
+                42, 201, 171, 254, 86, 80, 168, 48, 191, 6, 12, 232, 108, 122, 99, 38,
+            ]),
+            Unit::Clean(4, 60),
+            Unit::Garbage(vec![7, 9]),
+        ],
+        splits: vec![],
+        new_datagram: vec![false; 24],
+    };
+    let fields = field_messages();
+    let (mut comp, mut now, mut tally) = (fuzz_companion(), 0.0, Tally::default());
+    run_case(&case, &fields, &mut comp, &mut now, &mut tally);
+    assert_eq!((tally.lost, tally.spurious), (0, 0), "{tally:?}");
 }

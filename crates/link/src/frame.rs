@@ -257,8 +257,8 @@ impl FrameParser {
         }
     }
 
-    /// Check and decode the complete candidate `l` at `pos`; consume it if its CRC is good
-    /// (else only its start byte). `None` when it is not a good frame.
+    /// Check and decode the complete candidate `l` at `pos`; consume it if its CRC is good and
+    /// its payload decodes (else only its start byte). `None` when it is not a good frame.
     fn take(&mut self, l: Layout) -> Option<Frame> {
         let b = &self.buf[self.pos..self.pos + l.total];
         let end = l.hdr_len + l.len;
@@ -276,11 +276,11 @@ impl FrameParser {
             (MavlinkVersion::V1, b[2], b[3], b[4])
         };
         let parsed = MavMessage::parse(version, l.id, &b[l.hdr_len..end]);
-        let start = self.pos;
-        self.pos += l.total;
-        self.stats.bytes_framed += l.total as u64;
         match parsed {
             Ok(msg) => {
+                let start = self.pos;
+                self.pos += l.total;
+                self.stats.bytes_framed += l.total as u64;
                 self.stats.frames_ok += 1;
                 self.last = (start, self.pos);
                 let header = MavHeader {
@@ -291,8 +291,12 @@ impl FrameParser {
                 Some((header, msg, version))
             }
             Err(e) => {
+                // A good CRC over an undecodable payload is a CRC-16 collision on garbage as
+                // often as a sender's bug: its length is not trusted either, so a frame it
+                // overlaps is still found (the search goes on from its second byte).
                 tracing::debug!(id = l.id, error = %e, "undecodable MAVLink payload");
                 self.stats.malformed += 1;
+                self.refuse();
                 None
             }
         }
