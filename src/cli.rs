@@ -158,6 +158,16 @@ pub struct SitlArgs {
     /// Airframe TOML file (default: the shipped seed-000 airframe).
     #[arg(long, value_name = "FILE")]
     pub airframe: Option<PathBuf>,
+    /// MAVLink 2 signing key file (32 raw bytes or 64 hex digits): sign every frame sent,
+    /// verify every signed frame received (wrong signatures and replays refused, counted).
+    #[arg(long, value_name = "FILE")]
+    pub signing_key: Option<PathBuf>,
+    /// With --signing-key: refuse unsigned frames too (except RADIO_STATUS), counted.
+    #[arg(long, requires = "signing_key")]
+    pub require_signing: bool,
+    /// With --signing-key: the link id written into our signatures (0-255).
+    #[arg(long, default_value_t = 0, requires = "signing_key")]
+    pub signing_link_id: u8,
 }
 
 #[derive(clap::Args, Debug)]
@@ -311,13 +321,22 @@ fn run_sitl(a: SitlArgs) -> Result<()> {
         scenario,
         ..Default::default()
     };
+    let signing = match &a.signing_key {
+        Some(p) => Some(mavftc::link::run::SigningOptions {
+            key: mavftc::link::signing::SigningKey::from_file(p)?,
+            link_id: a.signing_link_id,
+            require: a.require_signing,
+        }),
+        None => None,
+    };
     let rt = runtime()?;
-    let (summary, _) = rt.block_on(mavftc::link::run::run_sitl(
+    let (summary, _) = rt.block_on(mavftc::link::run::run_sitl_signed(
         &addr,
         af,
         opts,
         pace,
         a.duration,
+        signing,
         None,
         async {
             interrupted().await;
@@ -325,6 +344,9 @@ fn run_sitl(a: SitlArgs) -> Result<()> {
     ))?;
     eprintln!("mavftc sitl: {:.2} s simulated in {:.2} s wall ({:.1}× real time); {} messages in, {} out; {} setpoints; rate RMSE {:?} rad/s",
         summary.sim_time_s, summary.wall_time_s, summary.sim_time_s / summary.wall_time_s.max(1e-9), summary.messages_in, summary.messages_out, summary.setpoints_received, summary.track_rmse_rad_s);
+    if let Some(s) = &summary.signing {
+        eprintln!("  {}", s.line());
+    }
     if let Some(p) = a.summary_json {
         std::fs::write(&p, serde_json::to_string_pretty(&summary)?)
             .with_context(|| format!("writing {}", p.display()))?;

@@ -170,3 +170,15 @@ impl FakeAutopilot {
         sent
     }
 }
+
+impl FakeAutopilot {
+    /// Send `bytes` as one datagram, as they are.
+    pub fn send_raw(&self, bytes: &[u8]) {
+        self.sock.send_to(bytes, &self.peer).unwrap();
+    }
+
+    /// One datagram from the companion, if one comes within the socket's read timeout (2 ms).
+    pub fn recv_raw(&self, buf: &mut [u8]) -> Option<usize> {
+        self.sock.recv(buf).ok()
+    }
+}

@@ -272,3 +272,18 @@ impl Direction {
         }
     }
 }
+
+/// `frames` (MAVLink 2 frames back to back, unsigned, as `encode` writes them) each signed by
+/// `signer` at time `now` (10 µs units since 2015).
+pub fn sign_frames(signer: &mut mavftc::link::signing::Signer, frames: &[u8], now: u64) -> Vec<u8> {
+    let mut out = Vec::with_capacity(frames.len() + 64);
+    let mut rest = frames;
+    while rest.len() >= 12 {
+        let len = 12 + rest[1] as usize;
+        let mut f = rest[..len].to_vec();
+        signer.sign_in_place(&mut f, now).unwrap();
+        out.extend_from_slice(&f);
+        rest = &rest[len..];
+    }
+    out
+}

@@ -50,13 +50,27 @@ pub enum ReferenceSource {
 
 impl ParamValue for ReferenceSource {}
 
+/// A file path parameter (a TOML string; empty = none). Holds no number to range-check.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct FilePath(pub String);
+
+impl FilePath {
+    /// The path, or `None` when empty.
+    pub fn get(&self) -> Option<&Path> {
+        (!self.0.is_empty()).then(|| Path::new(&self.0))
+    }
+}
+
+impl ParamValue for FilePath {}
+
 mavftc_core::param_set! {
     /// Companion (MAVLink edge) parameters: the `[companion]` section.
     ///
-    /// `validate`: ranges (no cross-field rule).
-    #[derive(Debug, Clone, Copy, PartialEq)]
+    /// `validate`: ranges, then [`CompanionParams::signing_rules`].
+    #[derive(Debug, Clone, PartialEq)]
     pub struct CompanionParams in "companion"
-        validate: [Self::check_ranges] -> ParamError
+        validate: [Self::check_ranges, Self::signing_rules] -> ParamError
     {
         system_id: u8 = 0, "-", [0, 255],
             "our MAVLink system id; 0 = use the autopilot's (the usual companion convention)";
@@ -104,6 +118,25 @@ mavftc_core::param_set! {
             "a vehicle HEARTBEAT makes its sender a candidate autopilot; it is pinned by its first gyro sample within this time, else released (counted)";
         max_sample_age_s: f64 = 0.1, "s", [0.001, 10],
             "servo outputs or attitude whose timestamp is further than this from the gyro sample's are not used: the estimator holds (servo) or the diagnoser holds its diagnosis (attitude); counted";
+        signing_key_file: FilePath = FilePath::default(), "path", [0, 0],
+            "MAVLink 2 signing key file: 32 raw bytes or 64 hex digits (as MAVLink specifies); empty = no signing. With a key every frame sent is signed and every signed frame received is verified: a wrong signature or a replayed timestamp is refused and counted";
+        require_signing: bool = false, "bool", [0, 1],
+            "with a signing key: refuse unsigned frames (counted), except those the specification allows unsigned (RADIO_STATUS); needs signing_key_file";
+        signing_link_id: u8 = 0, "-", [0, 255],
+            "the link id written into the signature of every frame we send";
+    }
+}
+
+impl CompanionParams {
+    /// `require_signing` needs a key.
+    pub fn signing_rules(&self) -> Result<(), ParamError> {
+        if self.require_signing && self.signing_key_file.get().is_none() {
+            return Err(ParamError {
+                name: "companion.require_signing",
+                reason: "needs companion.signing_key_file (no key to verify with)".into(),
+            });
+        }
+        Ok(())
     }
 }
 

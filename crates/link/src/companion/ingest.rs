@@ -112,7 +112,7 @@ pub struct Ingest {
 impl Ingest {
     pub fn new(airframe: &Airframe, p: &CompanionParams) -> Self {
         Self {
-            p: *p,
+            p: p.clone(),
             airframe: airframe.clone(),
             counters: Counters::default(),
             pin: Pin::new(

@@ -66,7 +66,7 @@ pub struct Output {
 impl Output {
     pub fn new(p: &CompanionParams, mode: OutputMode) -> Self {
         Self {
-            p: *p,
+            p: p.clone(),
             mode,
             engage_sent: false,
             setpoint_in_force: Vec3::zeros(),

@@ -42,7 +42,7 @@ pub struct ReferenceStage {
 impl ReferenceStage {
     pub fn new(p: &CompanionParams, mode: OutputMode) -> Self {
         Self {
-            p: *p,
+            p: p.clone(),
             mode,
             engaged_at_us: None,
             hold_attitude: None,

@@ -7,7 +7,12 @@
 //! Frames are cut per datagram on UDP and from the stream on TCP/serial ([`Link::framing`]);
 //! the link's connection events (lost, restored) go to [`Companion::on_link_event`] at every
 //! turn, and the parser drops a lost stream's partial frame.
+//!
+//! Signing (`companion.signing_key_file`, see [`super::signing`]): every good frame is
+//! checked before it is mapped (a refused one goes no further, counted); every frame out is
+//! signed; the wall clock is read once per event (datagram, tick, queued send) for both.
 
+use super::signing::{wall_timestamp, EdgeSigning, SigningOptions};
 use super::{Live, RunSummary, Sender};
 use crate::companion::{Companion, OutputMode};
 use crate::config::Config;
@@ -40,17 +45,22 @@ struct Edge {
     ready: LatencyHistogram,
     arrivals: ArrivalPredictor,
     recv_errors: u64,
+    signing: Option<EdgeSigning>,
 }
 
 impl Edge {
-    fn new(link: Link, comp: Companion) -> Self {
+    fn new(link: Link, comp: Companion, signing: Option<SigningOptions>) -> Self {
         let framing = link.framing();
+        let (signing, signer) = match signing.map(EdgeSigning::new) {
+            Some((e, s)) => (Some(e), Some(s)),
+            None => (None, None),
+        };
         Self {
             link,
             comp,
             parser: FrameParser::with_framing(framing),
             out: Vec::with_capacity(64),
-            sender: Sender::default(),
+            sender: Sender::with_signer(signer),
             buf: vec![0u8; 65536],
             messages_in: 0,
             t0: Instant::now(),
@@ -60,7 +70,19 @@ impl Edge {
             ready: LatencyHistogram::new(),
             arrivals: ArrivalPredictor::default(),
             recv_errors: 0,
+            signing,
         }
+    }
+
+    /// With signing: read the wall clock for this event (the sender signs with it) and
+    /// return it; 0 (unread) without.
+    fn stamp(&mut self) -> u64 {
+        if self.signing.is_none() {
+            return 0;
+        }
+        let now = wall_timestamp();
+        self.sender.set_time(now);
+        now
     }
 
     /// The link's connection events to the companion (a lost stream's partial frame is
@@ -96,8 +118,14 @@ impl Edge {
         // the old connection's bytes.
         self.on_link_events();
         let now = self.t0.elapsed().as_secs_f64();
+        let wall = self.stamp();
         self.parser.push(&self.buf[..n]);
         while let Some((h, msg, _)) = self.parser.next_frame() {
+            if let Some(s) = self.signing.as_mut() {
+                if !s.admit(self.parser.last_frame(), wall, self.sender.signer_mut()) {
+                    continue;
+                }
+            }
             self.messages_in += 1;
             self.on_frame(now, &h, &msg);
         }
@@ -160,6 +188,7 @@ impl Edge {
 
     /// The companion's periodic work; its output is all low priority.
     fn on_tick(&mut self, live: Option<&Live>) {
+        self.stamp();
         self.comp
             .on_tick(self.t0.elapsed().as_secs_f64(), &mut self.out);
         if let Some(l) = live {
@@ -177,6 +206,7 @@ impl Edge {
 
     async fn send_one_low(&mut self) {
         if let Some(m) = self.low.pop_front() {
+            self.stamp();
             let ids = self.comp.header_ids();
             self.sender.send_one(&mut self.link, ids, &m).await;
         }
@@ -184,6 +214,7 @@ impl Edge {
 
     /// Send whatever is still queued (a clean end loses nothing), then summarise.
     async fn finish(mut self) -> RunSummary {
+        self.stamp();
         let ids = self.comp.header_ids();
         for m in self.low.drain(..) {
             self.sender.send_one(&mut self.link, ids, &m).await;
@@ -206,6 +237,10 @@ impl Edge {
             setpoint_latency: self.latency.summary(),
             setpoint_ready_latency: self.ready.summary(),
             reports_dropped: self.reports_dropped,
+            signing: self
+                .signing
+                .as_ref()
+                .map(|s| s.summary(self.sender.signed, self.sender.sign_errors)),
             detections,
             events,
         }
@@ -221,13 +256,16 @@ pub async fn run_companion(
     live: Option<Arc<Live>>,
     shutdown: impl Future<Output = ()>,
 ) -> Result<RunSummary, super::RunError> {
+    // The key first: a bad key file is a start-up error, before any socket is opened.
+    let signing = SigningOptions::from_params(&cfg.companion)?;
+    let comp = Companion::new(airframe, cfg, mode)?;
     let link = Link::open(addr)
         .await
         .map_err(|source| super::RunError::Open {
             addr: addr.clone(),
             source,
         })?;
-    let mut e = Edge::new(link, Companion::new(airframe, cfg, mode)?);
+    let mut e = Edge::new(link, comp, signing);
     let mut tick = tokio::time::interval(Duration::from_millis(10));
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     let poll_window = std::time::Duration::from_secs_f64(cfg.companion.poll_window_us * 1e-6);

@@ -15,20 +15,27 @@
 //!   instead of sleeping until it ([`ArrivalPredictor`], [`MAX_POLL_PERIOD`]).
 //! - [`run_sitl`] (`sitl_loop.rs`): the built-in SITL autopilot on an [`Address`], in real
 //!   time or in lockstep with a companion ([`Pace`]); output a [`SitlSummary`].
-//! - [`Sender`] (`sender.rs`): frames out with our header and a running sequence number.
+//! - [`Sender`] (`sender.rs`): frames out with our header and a running sequence number,
+//!   signed when a key is given.
+//! - `signing.rs`: MAVLink 2 signing at the edge ([`SigningOptions`], [`EdgeSigning`]):
+//!   incoming frames verified before mapping, the wall clock read once per event
+//!   ([`wall_timestamp`]), counters in [`SigningSummary`].
 //!
 //! Clocks are read here only (tokio's monotonic `Instant`) and passed to the sans-IO cores as
-//! `now_s` (s since the loop started).
+//! `now_s` (s since the loop started); with signing, the wall clock too, once per event, as
+//! the signing timestamp.
 
 mod companion_loop;
 mod sender;
+mod signing;
 mod sitl_loop;
 
 pub use companion_loop::{
     run_companion, ArrivalPredictor, LOW_QUEUE_CAP, MAX_POLL_PERIOD, RECV_ERROR_PAUSE,
 };
 pub use sender::{Sender, PACK_BYTES};
-pub use sitl_loop::{run_sitl, Pace, SitlSummary, LOCKSTEP_TIMEOUT};
+pub use signing::{wall_timestamp, EdgeSigning, SigningOptions, SigningSummary};
+pub use sitl_loop::{run_sitl, run_sitl_signed, Pace, SitlSummary, LOCKSTEP_TIMEOUT};
 
 use super::companion::{Counters, Detection, Event};
 use super::frame::FrameStats;
@@ -47,6 +54,8 @@ pub enum RunError {
     },
     #[error(transparent)]
     Companion(#[from] super::companion::CompanionError),
+    #[error("MAVLink signing key")]
+    SigningKey(#[from] super::signing::KeyError),
 }
 
 /// Live values for a status line, shared with the caller.
@@ -85,6 +94,8 @@ pub struct RunSummary {
     pub setpoint_ready_latency: LatencySummary,
     /// Reports dropped because the low-priority output queue was full (counted, never silent).
     pub reports_dropped: u64,
+    /// MAVLink 2 signing: frames signed, incoming verdicts and refusals (None: no key).
+    pub signing: Option<SigningSummary>,
     /// Fault declarations with the sample time at which each was made.
     pub detections: Vec<Detection>,
     #[serde(skip)]
@@ -125,6 +136,9 @@ impl RunSummary {
                 "    of which before the send call: p50 {:.0} µs, p99 {:.0} µs",
                 r.p50_us, r.p99_us
             );
+        }
+        if let Some(s) = &self.signing {
+            eprintln!("  {}", s.line());
         }
         if self.reports_dropped > 0 {
             eprintln!(

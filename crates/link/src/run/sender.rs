@@ -3,9 +3,15 @@
 //!
 //! Input: [`MavMessage`]s and the header ids; output: bytes on a [`Link`]. Sent and failed
 //! frames are counted (a failed send is logged at debug level, never fatal).
+//!
+//! Signing: with a [`Signer`] ([`Sender::with_signer`]) every frame is signed before it
+//! goes out, with the signing time the loop last gave ([`Sender::set_time`], 10 µs units
+//! since 2015; the signer keeps its timestamps strictly increasing whatever the clock does).
+//! A frame that cannot be signed is not sent (counted in `sign_errors`).
 
 use crate::dialect::MavMessage;
 use crate::frame::encode;
+use crate::signing::Signer;
 use crate::transport::Link;
 use mavlink_core::MavHeader;
 
@@ -17,6 +23,13 @@ pub struct Sender {
     frame: Vec<u8>,
     pub sent: u64,
     pub errors: u64,
+    signer: Option<Signer>,
+    /// Signing time for the next frames (10 µs units since 2015).
+    now: u64,
+    /// Frames signed.
+    pub signed: u64,
+    /// Frames that could not be signed (not sent).
+    pub sign_errors: u64,
 }
 
 impl Default for Sender {
@@ -27,11 +40,57 @@ impl Default for Sender {
             frame: Vec::with_capacity(300),
             sent: 0,
             errors: 0,
+            signer: None,
+            now: 0,
+            signed: 0,
+            sign_errors: 0,
         }
     }
 }
 
 impl Sender {
+    /// A sender that signs every frame with `signer` (none: unsigned, as by default).
+    pub fn with_signer(signer: Option<Signer>) -> Self {
+        Self {
+            signer,
+            ..Self::default()
+        }
+    }
+
+    /// The signer, if frames are signed (to raise its time to a verified incoming frame's).
+    pub fn signer_mut(&mut self) -> Option<&mut Signer> {
+        self.signer.as_mut()
+    }
+
+    /// The signing time of the frames sent from now on (10 µs units since 2015).
+    pub fn set_time(&mut self, now: u64) {
+        self.now = now;
+    }
+
+    /// Sign the frame just encoded (all of `buf`, or of `frame` while packing); false when
+    /// it cannot be signed (counted; the caller does not send it).
+    fn sign_tail(&mut self, in_buf: bool) -> bool {
+        let Some(signer) = self.signer.as_mut() else {
+            return true;
+        };
+        let frame = if in_buf {
+            &mut self.buf
+        } else {
+            &mut self.frame
+        };
+        match signer.sign_in_place(frame, self.now) {
+            Ok(_) => {
+                self.signed += 1;
+                true
+            }
+            Err(e) => {
+                self.sign_errors += 1;
+                tracing::debug!("cannot sign a frame: {e}");
+                false
+            }
+        }
+    }
+
     /// Encode and send one message.
     pub async fn send_one(&mut self, link: &mut Link, ids: (u8, u8), m: &MavMessage) {
         self.buf.clear();
@@ -45,6 +104,9 @@ impl Sender {
             &mut self.buf,
         );
         self.seq = self.seq.wrapping_add(1);
+        if !self.sign_tail(true) {
+            return;
+        }
         match link.send(&self.buf).await {
             Ok(()) => self.sent += 1,
             Err(e) => {
@@ -70,9 +132,8 @@ impl Sender {
     ) {
         self.buf.clear();
         let mut frames = 0u64;
-        let mut frame = std::mem::take(&mut self.frame);
         for m in msgs.drain(..) {
-            frame.clear();
+            self.frame.clear();
             encode(
                 MavHeader {
                     system_id: ids.0 as u32,
@@ -80,20 +141,22 @@ impl Sender {
                     sequence: self.seq,
                 },
                 &m,
-                &mut frame,
+                &mut self.frame,
             );
             self.seq = self.seq.wrapping_add(1);
-            if !self.buf.is_empty() && self.buf.len() + frame.len() > PACK_BYTES {
+            if !self.sign_tail(false) {
+                continue;
+            }
+            if !self.buf.is_empty() && self.buf.len() + self.frame.len() > PACK_BYTES {
                 self.send_buf(link, frames).await;
                 frames = 0;
             }
-            self.buf.extend_from_slice(&frame);
+            self.buf.extend_from_slice(&self.frame);
             frames += 1;
         }
         if frames > 0 {
             self.send_buf(link, frames).await;
         }
-        self.frame = frame;
     }
 
     async fn send_buf(&mut self, link: &mut Link, frames: u64) {

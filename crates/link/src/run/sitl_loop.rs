@@ -5,7 +5,12 @@
 //! simulation time (s); output: a [`SitlSummary`] and the autopilot (for its logs) when the
 //! duration is reached or `shutdown` completes. What one client sends is forwarded to the
 //! others (GCS ↔ companion), as autopilots do.
+//!
+//! Signing ([`run_sitl_signed`], `mavftc sitl --signing-key`): every frame the SITL sends is
+//! signed, every good frame received is verified before the autopilot sees it (refused ones
+//! are counted and go no further); forwarding between clients passes the bytes unchanged.
 
+use super::signing::{wall_timestamp, EdgeSigning, SigningOptions, SigningSummary};
 use super::{Live, Sender};
 use crate::dialect::MavMessage;
 use crate::frame::{FrameParser, FrameStats};
@@ -52,6 +57,8 @@ pub struct SitlSummary {
     pub link: crate::transport::LinkStats,
     /// Body-rate tracking RMSE against the scripted reference after t = 2 s (rad/s).
     pub track_rmse_rad_s: [f64; 3],
+    /// MAVLink 2 signing: frames signed, incoming verdicts and refusals (None: no key).
+    pub signing: Option<SigningSummary>,
 }
 
 /// The SITL loop's state between turns.
@@ -67,24 +74,41 @@ struct Edge {
     timeouts: u64,
     t0: Instant,
     last_snapshot: Option<Instant>,
+    signing: Option<EdgeSigning>,
 }
 
 impl Edge {
-    fn new(link: Link, ap: SitlAutopilot) -> Self {
+    fn new(link: Link, ap: SitlAutopilot, signing: Option<SigningOptions>) -> Self {
         let framing = link.framing();
+        let (signing, signer) = match signing.map(EdgeSigning::new) {
+            Some((e, s)) => (Some(e), Some(s)),
+            None => (None, None),
+        };
         Self {
             link,
             ap,
             parser: FrameParser::with_framing(framing),
             out: Vec::with_capacity(64),
-            sender: Sender::default(),
+            sender: Sender::with_signer(signer),
             buf: vec![0u8; 65536],
             messages_in: 0,
             rejected: 0,
             timeouts: 0,
             t0: Instant::now(),
             last_snapshot: None,
+            signing,
         }
+    }
+
+    /// With signing: read the wall clock for this event (the sender signs with it) and
+    /// return it; 0 (unread) without.
+    fn stamp(&mut self) -> u64 {
+        if self.signing.is_none() {
+            return 0;
+        }
+        let now = wall_timestamp();
+        self.sender.set_time(now);
+        now
     }
 
     /// How far to run the physics before looking at the link again: (simulation time to
@@ -174,8 +198,14 @@ impl Edge {
         while self.link.take_event().is_some() {
             self.parser.reset();
         }
+        let wall = self.stamp();
         self.parser.push(&self.buf[..n]);
         while let Some((h, msg, _)) = self.parser.next_frame() {
+            if let Some(s) = self.signing.as_mut() {
+                if !s.admit(self.parser.last_frame(), wall, self.sender.signer_mut()) {
+                    continue;
+                }
+            }
             self.messages_in += 1;
             self.ap.sender = (h.system_id as u8, h.component_id);
             match mapping::decode(&msg) {
@@ -202,6 +232,10 @@ impl Edge {
                 lockstep_timeouts: self.timeouts,
                 link: self.link.stats(),
                 track_rmse_rad_s: [rm[0], rm[1], rm[2]],
+                signing: self
+                    .signing
+                    .as_ref()
+                    .map(|s| s.summary(self.sender.signed, self.sender.sign_errors)),
             },
             self.ap,
         )
@@ -236,7 +270,8 @@ async fn recv_until(
     }
 }
 
-/// Run the SITL autopilot on `addr` until `duration_s` of simulation time (or shutdown).
+/// Run the SITL autopilot on `addr` until `duration_s` of simulation time (or shutdown),
+/// without signing.
 pub async fn run_sitl(
     addr: &Address,
     af: Airframe,
@@ -246,13 +281,28 @@ pub async fn run_sitl(
     live: Option<Arc<Live>>,
     shutdown: impl Future<Output = ()>,
 ) -> Result<(SitlSummary, SitlAutopilot), super::RunError> {
+    run_sitl_signed(addr, af, opts, pace, duration_s, None, live, shutdown).await
+}
+
+/// [`run_sitl`], signing and verifying with `signing` when given.
+#[allow(clippy::too_many_arguments)]
+pub async fn run_sitl_signed(
+    addr: &Address,
+    af: Airframe,
+    opts: SitlOptions,
+    pace: Pace,
+    duration_s: Option<f64>,
+    signing: Option<SigningOptions>,
+    live: Option<Arc<Live>>,
+    shutdown: impl Future<Output = ()>,
+) -> Result<(SitlSummary, SitlAutopilot), super::RunError> {
     let link = Link::open(addr)
         .await
         .map_err(|source| super::RunError::Open {
             addr: addr.clone(),
             source,
         })?;
-    let mut e = Edge::new(link, SitlAutopilot::new(af, opts));
+    let mut e = Edge::new(link, SitlAutopilot::new(af, opts), signing);
     tokio::pin!(shutdown);
     let end = duration_s.unwrap_or(f64::INFINITY);
     loop {
@@ -262,6 +312,7 @@ pub async fn run_sitl(
         }
         let (target_t, wait) = e.plan(pace);
         e.advance(target_t.min(end), pace);
+        e.stamp();
         e.sender.flush_packed(&mut e.link, IDS, &mut e.out).await;
         if let Some(l) = &live {
             l.sim_us.store((e.ap.t_s() * 1e6) as u64, Ordering::Relaxed);
