@@ -6,13 +6,24 @@ and refuses tampered or replayed ones. This file checks that the fixture is what
 produces today (regenerating it in memory with gen_signing_vectors.py) and that pymavlink's
 own verifier, with the same key, accepts those frames and refuses tampered, replayed,
 wrong-key and (when signing is required) unsigned ones — so the frames our signer writes are
-frames pymavlink accepts. The live interop with `mavftc run` comes with the wiring of signing
-into the companion's parser and sender.
+frames pymavlink accepts.
+
+Live interop with `mavftc run --mode rates` keyed with `companion.signing_key_file` and
+`companion.require_signing=true`: pymavlink as a signing autopilot (same key) gets signed
+setpoints back that its verifier accepts, and the companion accepts its signed HEARTBEAT and
+HIGHRES_IMU; pymavlink unsigned, or signing with another key, gets no setpoint and its
+frames are counted as refused.
 """
 
 from __future__ import annotations
 
+import os
+import subprocess
+
 import gen_signing_vectors as gen
+import pytest
+import support
+from test_companion_interop import AP_COMP, AP_SYS, FakeAutopilot
 
 
 def _rows():
@@ -77,3 +88,110 @@ def test_unsigned_refused_when_required_except_radio_status(mavftc_mod):
             assert [m.get_type() for m in got] == ["RADIO_STATUS"]
         else:
             assert got == [], name
+
+
+# --- live interop with `mavftc run` ---
+
+
+def _start_keyed_companion(procs, mavftc_bin, port, tmp_path, key_file, duration, name):
+    summary = tmp_path / f"{name}.json"
+    p = procs.start(
+        name,
+        [
+            mavftc_bin, "run", "--connect", f"udpout:127.0.0.1:{port}", "--mode", "rates",
+            "--duration", duration, "--summary-json", summary,
+            "--set", f"companion.signing_key_file={key_file}",
+            "--set", "companion.require_signing=true",
+            "--set", "companion.signing_link_id=4",
+        ],
+    )
+    return p, summary
+
+
+def _finish(procs, p, summary, timeout=10.0):
+    try:
+        rc = p.wait(timeout)
+    except subprocess.TimeoutExpired:
+        rc = procs.stop(p)
+        pytest.fail(f"companion did not stop by its --duration (rc {rc}):\n{p.tail()}")
+    assert rc == 0, f"companion exited {rc}:\n{p.tail()}"
+    return support.read_json(summary)
+
+
+@pytest.fixture
+def key_file(tmp_path):
+    key = os.urandom(32)
+    f = tmp_path / "signing.key"
+    f.write_bytes(key)
+    return key, f
+
+
+def _autopilot(free_port):
+    port = free_port()
+    conn = support.connect(f"udpin:127.0.0.1:{port}", "mavftc", AP_SYS, AP_COMP)
+    return port, conn
+
+
+def test_pymavlink_signed_autopilot_gets_signed_setpoints(
+    mavftc_mod, free_port, procs, mavftc_bin, tmp_path, key_file
+):
+    key, kf = key_file
+    port, conn = _autopilot(free_port)
+    try:
+        conn.setup_signing(key, sign_outgoing=True, allow_unsigned_callback=None)
+        p, sp = _start_keyed_companion(procs, mavftc_bin, port, tmp_path, kf, 3.5, "signed")
+        ap = FakeAutopilot(conn, seed=11)
+        ap.wait_for_companion()
+        ap.run(5.0, proc=p)
+        summary = _finish(procs, p, sp)
+        sig = conn.mav.signing
+    finally:
+        conn.close()
+    got = [m for m in ap.col.msgs if m.get_type() != "BAD_DATA"]
+    setpoints = [m for m in got if m.get_type() == "SET_ATTITUDE_TARGET"]
+    s = summary["signing"]
+    print(f"pymavlink: {len(got)} messages ({len(setpoints)} setpoints), good signatures "
+          f"{sig.goodsig_count}, bad {sig.badsig_count}, unsigned {sig.unsigned_count}; "
+          f"companion: {s}")
+    assert len(setpoints) > 200, len(setpoints)
+    # Every frame of the companion signed (link id 4) and verified by pymavlink.
+    assert all(m._signed and m._link_id == 4 for m in got)
+    assert sig.goodsig_count >= len(got) and sig.badsig_count == 0
+    assert sig.unsigned_count == 0
+    # The companion accepted pymavlink's signed frames, refused none.
+    assert s["required"] and s["signed_ok"] == summary["messages_in"] > 500
+    assert s["refused_unsigned"] == s["bad_signature"] == s["replayed"] == 0
+    assert s["frames_signed"] == summary["messages_out"]
+    assert summary["autopilot"] is not None
+
+
+@pytest.mark.parametrize("how", ["unsigned", "wrong_key"])
+def test_unsigned_and_wrongly_signed_pymavlink_frames_are_refused(
+    how, mavftc_mod, free_port, procs, mavftc_bin, tmp_path, key_file
+):
+    _key, kf = key_file
+    port, conn = _autopilot(free_port)
+    try:
+        p, sp = _start_keyed_companion(procs, mavftc_bin, port, tmp_path, kf, 2.5, how)
+        ap = FakeAutopilot(conn, seed=12)
+        # Without a key pymavlink takes the companion's signed frames unchecked.
+        ap.wait_for_companion()
+        if how == "wrong_key":
+            conn.setup_signing(bytes(range(32)), sign_outgoing=True)
+        ap.run(4.0, proc=p)
+        summary = _finish(procs, p, sp)
+    finally:
+        conn.close()
+    s = summary["signing"]
+    c = summary["counters"]
+    setpoints = [m for m in ap.col.msgs if m.get_type() == "SET_ATTITUDE_TARGET"]
+    print(f"{how}: setpoints heard {len(setpoints)}, sent {c['setpoints_sent']}, "
+          f"gyro samples {c['gyro_samples']}, messages in {summary['messages_in']}; {s}")
+    assert setpoints == [] and c["setpoints_sent"] == 0
+    assert c["gyro_samples"] == 0 and summary["autopilot"] is None
+    assert summary["messages_in"] == 0
+    if how == "unsigned":
+        assert s["refused_unsigned"] > 300 and s["bad_signature"] == 0
+    else:
+        assert s["bad_signature"] > 300
+        assert s["refused_unsigned"] >= 1  # the heartbeat sent before the key was set
