@@ -468,6 +468,8 @@ fn fuzz_the_framer_mapping_and_companion() {
     let state = std::cell::RefCell::new((fuzz_companion(), 0.0f64, Tally::default()));
     let rss0 = rss_kb();
     let rss_warm = std::cell::Cell::new(0u64);
+    // The companion's event log (capped) is the one store the fuzz can fill: printed beside RSS.
+    let events_warm = std::cell::Cell::new(0usize);
     let t0 = Instant::now();
     let r = runner.run(&case_strategy(fields.len()), |case| {
         let mut st = state.borrow_mut();
@@ -475,10 +477,16 @@ fn fuzz_the_framer_mapping_and_companion() {
         run_case(&case, &fields, comp, now, tally);
         if tally.cases == (cases as u64 / 10).max(1) {
             rss_warm.set(rss_kb());
+            events_warm.set(comp.events().len());
         }
         Ok(())
     });
-    let (_, _, t) = &*state.borrow();
+    let (comp_end, _, t) = &*state.borrow();
+    println!(
+        "fuzz: companion event log {} entries after 10 % of the cases, {} at the end",
+        events_warm.get(),
+        comp_end.events().len()
+    );
     let rss_warm = rss_warm.get();
     let rss1 = rss_kb();
     println!(
