@@ -190,13 +190,7 @@ impl Reports {
     pub fn text(&mut self, now_s: f64, sample_t_s: Option<f64>, severity: u8, msg: String) {
         tracing::info!(severity, "{msg}");
         self.outbox.push(mapping::status_text(severity, &msg));
-        self.push_event(Event {
-            t_s: now_s,
-            sample_t_s,
-            text: msg,
-            state: None,
-            element: None,
-        });
+        self.note(now_s, sample_t_s, msg);
         self.counts.statustext_sent += 1;
     }
 

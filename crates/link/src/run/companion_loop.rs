@@ -51,10 +51,7 @@ struct Edge {
 impl Edge {
     fn new(link: Link, comp: Companion, signing: Option<SigningOptions>) -> Self {
         let framing = link.framing();
-        let (signing, signer) = match signing.map(EdgeSigning::new) {
-            Some((e, s)) => (Some(e), Some(s)),
-            None => (None, None),
-        };
+        let (signing, signer) = EdgeSigning::split(signing);
         Self {
             link,
             comp,
@@ -259,12 +256,7 @@ pub async fn run_companion(
     // The key first: a bad key file is a start-up error, before any socket is opened.
     let signing = SigningOptions::from_params(&cfg.companion)?;
     let comp = Companion::new(airframe, cfg, mode)?;
-    let link = Link::open(addr)
-        .await
-        .map_err(|source| super::RunError::Open {
-            addr: addr.clone(),
-            source,
-        })?;
+    let link = super::open_link(addr).await?;
     let mut e = Edge::new(link, comp, signing);
     let mut tick = tokio::time::interval(Duration::from_millis(10));
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);

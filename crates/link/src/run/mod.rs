@@ -58,6 +58,16 @@ pub enum RunError {
     SigningKey(#[from] super::signing::KeyError),
 }
 
+/// Open the loop's link, or say which address could not be opened.
+async fn open_link(addr: &super::transport::Address) -> Result<super::transport::Link, RunError> {
+    super::transport::Link::open(addr)
+        .await
+        .map_err(|source| RunError::Open {
+            addr: addr.clone(),
+            source,
+        })
+}
+
 /// Live values for a status line, shared with the caller.
 #[derive(Debug, Default)]
 pub struct Live {

@@ -95,6 +95,14 @@ impl EdgeSigning {
         (e, signer)
     }
 
+    /// The verifier and the signer of an edge loop, or neither without a key.
+    pub fn split(o: Option<SigningOptions>) -> (Option<Self>, Option<Signer>) {
+        match o.map(Self::new) {
+            Some((e, s)) => (Some(e), Some(s)),
+            None => (None, None),
+        }
+    }
+
     /// Whether `frame` (raw bytes of one good frame) may go on; `now` from
     /// [`wall_timestamp`]. A correctly signed frame's timestamp raises `signer`'s time.
     pub fn admit(&mut self, frame: &[u8], now: u64, signer: Option<&mut Signer>) -> bool {

@@ -80,10 +80,7 @@ struct Edge {
 impl Edge {
     fn new(link: Link, ap: SitlAutopilot, signing: Option<SigningOptions>) -> Self {
         let framing = link.framing();
-        let (signing, signer) = match signing.map(EdgeSigning::new) {
-            Some((e, s)) => (Some(e), Some(s)),
-            None => (None, None),
-        };
+        let (signing, signer) = EdgeSigning::split(signing);
         Self {
             link,
             ap,
@@ -296,12 +293,7 @@ pub async fn run_sitl_signed(
     live: Option<Arc<Live>>,
     shutdown: impl Future<Output = ()>,
 ) -> Result<(SitlSummary, SitlAutopilot), super::RunError> {
-    let link = Link::open(addr)
-        .await
-        .map_err(|source| super::RunError::Open {
-            addr: addr.clone(),
-            source,
-        })?;
+    let link = super::open_link(addr).await?;
     let mut e = Edge::new(link, SitlAutopilot::new(af, opts), signing);
     tokio::pin!(shutdown);
     let end = duration_s.unwrap_or(f64::INFINITY);
