@@ -12,7 +12,7 @@
 //! checked before it is mapped (a refused one goes no further, counted); every frame out is
 //! signed; the wall clock is read once per event (datagram, tick, queued send) for both.
 
-use super::signing::{wall_timestamp, EdgeSigning, SigningOptions};
+use super::signing::{next_admitted, EdgeSigning, SigningOptions};
 use super::{Live, RunSummary, Sender};
 use crate::companion::{Companion, OutputMode};
 use crate::config::Config;
@@ -71,17 +71,6 @@ impl Edge {
         }
     }
 
-    /// With signing: read the wall clock for this event (the sender signs with it) and
-    /// return it; 0 (unread) without.
-    fn stamp(&mut self) -> u64 {
-        if self.signing.is_none() {
-            return 0;
-        }
-        let now = wall_timestamp();
-        self.sender.set_time(now);
-        now
-    }
-
     /// The link's connection events to the companion (a lost stream's partial frame is
     /// dropped); what the companion says about them is low priority.
     fn on_link_events(&mut self) {
@@ -115,14 +104,11 @@ impl Edge {
         // the old connection's bytes.
         self.on_link_events();
         let now = self.t0.elapsed().as_secs_f64();
-        let wall = self.stamp();
+        let wall = self.sender.stamp();
         self.parser.push(&self.buf[..n]);
-        while let Some((h, msg, _)) = self.parser.next_frame() {
-            if let Some(s) = self.signing.as_mut() {
-                if !s.admit(self.parser.last_frame(), wall, self.sender.signer_mut()) {
-                    continue;
-                }
-            }
+        while let Some((h, msg, _)) =
+            next_admitted(&mut self.parser, &mut self.signing, &mut self.sender, wall)
+        {
             self.messages_in += 1;
             self.on_frame(now, &h, &msg);
         }
@@ -185,7 +171,7 @@ impl Edge {
 
     /// The companion's periodic work; its output is all low priority.
     fn on_tick(&mut self, live: Option<&Live>) {
-        self.stamp();
+        self.sender.stamp();
         self.comp
             .on_tick(self.t0.elapsed().as_secs_f64(), &mut self.out);
         if let Some(l) = live {
@@ -203,7 +189,7 @@ impl Edge {
 
     async fn send_one_low(&mut self) {
         if let Some(m) = self.low.pop_front() {
-            self.stamp();
+            self.sender.stamp();
             let ids = self.comp.header_ids();
             self.sender.send_one(&mut self.link, ids, &m).await;
         }
@@ -211,7 +197,7 @@ impl Edge {
 
     /// Send whatever is still queued (a clean end loses nothing), then summarise.
     async fn finish(mut self) -> RunSummary {
-        self.stamp();
+        self.sender.stamp();
         let ids = self.comp.header_ids();
         for m in self.low.drain(..) {
             self.sender.send_one(&mut self.link, ids, &m).await;

@@ -57,6 +57,17 @@ impl Sender {
         }
     }
 
+    /// With a signer: read the wall clock for this event, sign with it from now on and return
+    /// it; without: 0, and the clock is not read.
+    pub fn stamp(&mut self) -> u64 {
+        if self.signer.is_none() {
+            return 0;
+        }
+        let now = super::signing::wall_timestamp();
+        self.set_time(now);
+        now
+    }
+
     /// The signer, if frames are signed (to raise its time to a verified incoming frame's).
     pub fn signer_mut(&mut self) -> Option<&mut Signer> {
         self.signer.as_mut()

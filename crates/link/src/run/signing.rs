@@ -132,6 +132,26 @@ impl EdgeSigning {
     }
 }
 
+/// The next frame of `parser` that `signing` admits (every frame without a key); a correctly
+/// signed one raises the sender's signing time. `wall` from [`wall_timestamp`].
+pub fn next_admitted(
+    parser: &mut crate::frame::FrameParser,
+    signing: &mut Option<EdgeSigning>,
+    sender: &mut super::Sender,
+    wall: u64,
+) -> Option<crate::frame::Frame> {
+    loop {
+        let f = parser.next_frame()?;
+        let admitted = match signing.as_mut() {
+            Some(s) => s.admit(parser.last_frame(), wall, sender.signer_mut()),
+            None => true,
+        };
+        if admitted {
+            return Some(f);
+        }
+    }
+}
+
 /// The wall clock as a signing timestamp (10 µs units since 2015-01-01 UTC); 0 if the clock
 /// is before 1970. Read at the edge only.
 pub fn wall_timestamp() -> u64 {

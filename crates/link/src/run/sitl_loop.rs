@@ -10,7 +10,7 @@
 //! signed, every good frame received is verified before the autopilot sees it (refused ones
 //! are counted and go no further); forwarding between clients passes the bytes unchanged.
 
-use super::signing::{wall_timestamp, EdgeSigning, SigningOptions, SigningSummary};
+use super::signing::{next_admitted, EdgeSigning, SigningOptions, SigningSummary};
 use super::{Live, Sender};
 use crate::dialect::MavMessage;
 use crate::frame::{FrameParser, FrameStats};
@@ -95,17 +95,6 @@ impl Edge {
             last_snapshot: None,
             signing,
         }
-    }
-
-    /// With signing: read the wall clock for this event (the sender signs with it) and
-    /// return it; 0 (unread) without.
-    fn stamp(&mut self) -> u64 {
-        if self.signing.is_none() {
-            return 0;
-        }
-        let now = wall_timestamp();
-        self.sender.set_time(now);
-        now
     }
 
     /// How far to run the physics before looking at the link again: (simulation time to
@@ -195,14 +184,11 @@ impl Edge {
         while self.link.take_event().is_some() {
             self.parser.reset();
         }
-        let wall = self.stamp();
+        let wall = self.sender.stamp();
         self.parser.push(&self.buf[..n]);
-        while let Some((h, msg, _)) = self.parser.next_frame() {
-            if let Some(s) = self.signing.as_mut() {
-                if !s.admit(self.parser.last_frame(), wall, self.sender.signer_mut()) {
-                    continue;
-                }
-            }
+        while let Some((h, msg, _)) =
+            next_admitted(&mut self.parser, &mut self.signing, &mut self.sender, wall)
+        {
             self.messages_in += 1;
             self.ap.sender = (h.system_id as u8, h.component_id);
             match mapping::decode(&msg) {
@@ -304,7 +290,7 @@ pub async fn run_sitl_signed(
         }
         let (target_t, wait) = e.plan(pace);
         e.advance(target_t.min(end), pace);
-        e.stamp();
+        e.sender.stamp();
         e.sender.flush_packed(&mut e.link, IDS, &mut e.out).await;
         if let Some(l) = &live {
             l.sim_us.store((e.ap.t_s() * 1e6) as u64, Ordering::Relaxed);
