@@ -18,7 +18,7 @@
 
 mod common;
 
-use common::{free_tcp_port, free_udp_port, runtime};
+use common::{free_tcp_port, free_udp_port};
 use mavftc::config::Config;
 use mavftc::link::companion::{Companion, OutputMode};
 use mavftc::link::dialect::*;
@@ -49,23 +49,13 @@ fn frame_of(m: &MavMessage, seq: u8) -> Vec<u8> {
 /// datagrams sent before sample `k`. Returns (setpoints received, the run summary).
 fn fly_rates(n: u64, mut extra: impl FnMut(u64) -> Vec<Vec<u8>>) -> (u64, RunSummary) {
     let port = free_udp_port();
-    let (stop, stop_rx) = tokio::sync::oneshot::channel::<()>();
-    let companion = std::thread::spawn(move || {
-        let addr: Address = format!("udpin:127.0.0.1:{port}").parse().unwrap();
-        runtime()
-            .block_on(mavftc::link::run::run_companion(
-                &addr,
-                mavftc::sitl::Airframe::cao2019(),
-                &Config::default(),
-                OutputMode::Rates,
-                None,
-                async {
-                    let _ = stop_rx.await;
-                },
-            ))
-            .unwrap()
-    });
-    std::thread::sleep(Duration::from_millis(200));
+    let companion = common::fake_ap::CompanionUnderTest::start_at(
+        format!("udpin:127.0.0.1:{port}"),
+        port,
+        Config::default(),
+        OutputMode::Rates,
+    );
+    std::thread::sleep(Duration::from_millis(50));
     let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
     let peer = format!("127.0.0.1:{port}");
     sock.set_read_timeout(Some(Duration::from_millis(1)))
@@ -98,8 +88,7 @@ fn fly_rates(n: u64, mut extra: impl FnMut(u64) -> Vec<Vec<u8>>) -> (u64, RunSum
         sock.send_to(&frame_of(&imu, k as u8), &peer).unwrap();
     }
     read_until(Instant::now() + Duration::from_millis(300), &mut setpoints);
-    stop.send(()).unwrap();
-    (setpoints, companion.join().unwrap())
+    (setpoints, companion.stop())
 }
 
 #[test]

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{free_tcp_port, runtime, scratch_dir};
+use common::{free_tcp_port, scratch_dir};
 use mavftc::link::dialect::MavMessage;
 use mavftc::link::frame::{encode, FrameParser};
 use mavftc::link::mapping::{self, ActuatorHealth, FtcControl, FtcStatus, SensorHealth, TruthSlot};
@@ -246,23 +246,13 @@ fn companion_with_poll_window_answers_every_sample_and_stops_promptly() {
     let port = free_tcp_port();
     let mut cfg = Config::default();
     cfg.companion.poll_window_us = 200.0;
-    let (stop, stop_rx) = tokio::sync::oneshot::channel::<()>();
-    let companion = std::thread::spawn(move || {
-        let rt = runtime();
-        let addr: Address = format!("udpin:127.0.0.1:{port}").parse().unwrap();
-        rt.block_on(mavftc::link::run::run_companion(
-            &addr,
-            mavftc::sitl::Airframe::cao2019(),
-            &cfg,
-            OutputMode::Rates,
-            None,
-            async {
-                let _ = stop_rx.await;
-            },
-        ))
-        .unwrap()
-    });
-    std::thread::sleep(Duration::from_millis(200));
+    let companion = common::fake_ap::CompanionUnderTest::start_at(
+        format!("udpin:127.0.0.1:{port}"),
+        port,
+        cfg,
+        OutputMode::Rates,
+    );
+    std::thread::sleep(Duration::from_millis(50));
     let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
     let peer = format!("127.0.0.1:{port}");
     sock.set_read_timeout(Some(Duration::from_millis(1)))
@@ -311,8 +301,7 @@ fn companion_with_poll_window_answers_every_sample_and_stops_promptly() {
         &mut statuses,
     );
     let asked = Instant::now();
-    stop.send(()).unwrap();
-    let summary = companion.join().unwrap();
+    let summary = companion.stop();
     let stop_s = asked.elapsed().as_secs_f64();
     assert_eq!(summary.counters.gyro_samples, n);
     assert_eq!(summary.counters.setpoints_sent, n);

@@ -44,22 +44,12 @@ fn lockstep(sim_s: f64, signed: bool) -> (SitlSummary, mavftc::link::run::RunSum
     if signed {
         keyed(&mut cfg, "lockstep", true);
     }
-    let (stop, stop_rx) = tokio::sync::oneshot::channel::<()>();
-    let comp = std::thread::spawn(move || {
-        let addr: Address = format!("udpout:127.0.0.1:{port}").parse().unwrap();
-        common::runtime()
-            .block_on(mavftc::link::run::run_companion(
-                &addr,
-                Airframe::cao2019(),
-                &cfg,
-                OutputMode::Rates,
-                None,
-                async {
-                    let _ = stop_rx.await;
-                },
-            ))
-            .unwrap()
-    });
+    let comp = common::fake_ap::CompanionUnderTest::start_at(
+        format!("udpout:127.0.0.1:{port}"),
+        port,
+        cfg,
+        OutputMode::Rates,
+    );
     let signing = signed.then(|| SigningOptions {
         key: SigningKey::from_bytes(KEY),
         link_id: 7,
@@ -81,8 +71,7 @@ fn lockstep(sim_s: f64, signed: bool) -> (SitlSummary, mavftc::link::run::RunSum
             std::future::pending::<()>(),
         ))
         .unwrap();
-    stop.send(()).unwrap();
-    (sitl, comp.join().unwrap())
+    (sitl, comp.stop())
 }
 
 #[test]

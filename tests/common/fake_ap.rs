@@ -25,10 +25,15 @@ pub struct CompanionUnderTest {
 impl CompanionUnderTest {
     pub fn start(cfg: Config, mode: OutputMode) -> Self {
         let port = super::free_udp_port();
+        Self::start_at(format!("udpin:127.0.0.1:{port}"), port, cfg, mode)
+    }
+
+    /// The companion on `addr` (whose port is `port`), in its own thread until [`Self::stop`].
+    pub fn start_at(addr: String, port: u16, cfg: Config, mode: OutputMode) -> Self {
         let (stop, stop_rx) = tokio::sync::oneshot::channel::<()>();
         let thread = std::thread::spawn(move || {
             let rt = super::runtime();
-            let addr: Address = format!("udpin:127.0.0.1:{port}").parse().unwrap();
+            let addr: Address = addr.parse().unwrap();
             rt.block_on(mavftc::link::run::run_companion(
                 &addr,
                 Airframe::cao2019(),
