@@ -120,12 +120,15 @@ impl Pin {
             if (p.sys, p.comp) == (sys, comp) {
                 return None;
             }
-            let why = format!("autopilot is sys {} comp {}", p.sys, p.comp);
-            return self.foreign(sys, comp, why);
+            return self.foreign(sys, comp, || {
+                format!("autopilot is sys {} comp {}", p.sys, p.comp)
+            });
         }
         if !self.allowed(sys, comp) {
-            let why = format!("configured sys {} comp {}", self.filter.0, self.filter.1);
-            return self.foreign(sys, comp, why);
+            let filter = self.filter;
+            return self.foreign(sys, comp, || {
+                format!("configured sys {} comp {}", filter.0, filter.1)
+            });
         }
         let known = self
             .candidates
@@ -144,8 +147,8 @@ impl Pin {
         None
     }
 
-    /// Count a foreign heartbeat; report its sender once.
-    fn foreign(&mut self, sys: u8, comp: u8, why: String) -> Option<(u8, String)> {
+    /// Count a foreign heartbeat; report its sender once (the reason is only written then).
+    fn foreign(&mut self, sys: u8, comp: u8, why: impl FnOnce() -> String) -> Option<(u8, String)> {
         self.counts.foreign_heartbeats += 1;
         if self.reported.contains(&(sys, comp)) || self.reported.len() >= MAX_REPORTED {
             return None;
@@ -153,7 +156,7 @@ impl Pin {
         self.reported.push((sys, comp));
         Some((
             4,
-            format!("mavftc: ignoring vehicle sys {sys} comp {comp} ({why})"),
+            format!("mavftc: ignoring vehicle sys {sys} comp {comp} ({})", why()),
         ))
     }
 
