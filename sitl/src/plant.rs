@@ -7,7 +7,7 @@
 //! `A(x) x + B u + Q` lives in the core (`mavftc_core::model`) and is tested against this
 //! (`factorisation_equals_eq3` below).
 
-use crate::{Airframe, Mat3, SurfaceVec, Vec3, MAX_SURFACES};
+use crate::{Airframe, AirframeError, Mat3, SurfaceVec, Vec3, MAX_SURFACES};
 
 /// Precomputed plant constants for one airframe and flight condition.
 #[derive(Debug, Clone)]
@@ -27,32 +27,46 @@ pub struct Plant {
 }
 
 impl Plant {
+    /// The plant of a dimensional airframe.
+    ///
+    /// # Panics
+    /// On a normalised airframe, with [`AirframeError::NotDimensional`]'s message; callers
+    /// that take an airframe from a user check with [`Plant::try_new`] or
+    /// [`Airframe::dimensional`] first.
     pub fn new(af: &Airframe) -> Self {
-        let inertia = af.inertia();
+        match Self::try_new(af) {
+            Ok(p) => p,
+            Err(e) => panic!("{e}"),
+        }
+    }
+
+    /// The plant, or [`AirframeError::NotDimensional`] for a normalised airframe (the
+    /// per-inertia model has no physics to simulate).
+    pub fn try_new(af: &Airframe) -> Result<Self, AirframeError> {
+        let d = af.dimensional()?;
+        let inertia = d.inertia();
         // Invertibility is guaranteed by airframe validation.
         let inertia_inv = inertia.try_inverse().unwrap_or_else(Mat3::zeros);
         let mut cl = [0.0; MAX_SURFACES];
         let mut cm = [0.0; MAX_SURFACES];
         let mut cn = [0.0; MAX_SURFACES];
-        for (i, s) in af.surfaces.iter().enumerate() {
-            cl[i] = s.cl_per_rad;
-            cm[i] = s.cm_per_rad;
-            cn[i] = s.cn_per_rad;
+        for i in 0..af.surfaces.len() {
+            [cl[i], cm[i], cn[i]] = d.surface_coefficients(i);
         }
-        Self {
+        Ok(Self {
             inertia,
             inertia_inv,
-            qbar_s: af.dynamic_pressure_pa() * af.geometry.wing_area_m2,
-            span_m: af.geometry.wing_span_m,
-            chord_m: af.geometry.mean_chord_m,
-            airspeed_m_s: af.flight.airspeed_m_s,
-            alpha_rad: af.flight.alpha_rad,
-            beta_rad: af.flight.beta_rad,
-            aero: af.aero,
+            qbar_s: d.dynamic_pressure_pa() * d.geometry.wing_area_m2,
+            span_m: d.geometry.wing_span_m,
+            chord_m: d.geometry.mean_chord_m,
+            airspeed_m_s: d.flight.airspeed_m_s,
+            alpha_rad: d.flight.alpha_rad,
+            beta_rad: d.flight.beta_rad,
+            aero: *d.aero,
             cl,
             cm,
             cn,
-        }
+        })
     }
 
     /// Moment coefficients [C_l, C_m, C_n] from the surfaces alone (eq. 5, δ terms).
@@ -74,9 +88,9 @@ impl Plant {
         let k_b = self.span_m / (2.0 * self.airspeed_m_s);
         let k_c = self.chord_m / (2.0 * self.airspeed_m_s);
         let (p_n, q_n, r_n) = (k_b * x[0], k_c * x[1], k_b * x[2]);
-        let c_l = c_u[0] + a.cl_beta * self.beta_rad + a.cl_p * p_n + a.cl_r * r_n;
+        let c_l = c_u[0] + a.cl_beta * self.beta_rad + a.cl_p * p_n + a.cl_r * r_n + a.cl_0;
         let c_m = c_u[1] + a.cm_0 + a.cm_q * q_n + a.cm_alpha * self.alpha_rad;
-        let c_n = c_u[2] + a.cn_r * r_n + a.cn_beta * self.beta_rad;
+        let c_n = c_u[2] + a.cn_r * r_n + a.cn_beta * self.beta_rad + a.cn_0;
         Vec3::new(
             self.qbar_s * self.span_m * c_l,
             self.qbar_s * self.chord_m * c_m,
@@ -133,9 +147,13 @@ mod tests {
 
     fn airframe_with_flow(alpha: f64, beta: f64) -> Airframe {
         let mut af = Airframe::cao2019();
-        af.flight.alpha_rad = alpha;
-        af.flight.beta_rad = beta;
-        af.aero.cm_0 = 0.01;
+        let flight = af.flight.as_mut().unwrap();
+        flight.alpha_rad = alpha;
+        flight.beta_rad = beta;
+        let aero = af.aero.as_mut().unwrap();
+        aero.cm_0 = 0.01;
+        aero.cl_0 = -0.004;
+        aero.cn_0 = 0.002;
         af
     }
 
@@ -171,6 +189,16 @@ mod tests {
         let expect = qbar_s * 0.58 * (-9.83 * 0.58 / 20.0) / 10.9;
         assert!((d[1] - expect).abs() < 1e-12, "{} vs {}", d[1], expect);
         assert!(d[0].abs() < 1e-15 && d[2].abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_normalised_airframe_is_refused_clearly() {
+        let af = Airframe::cao2019().to_normalised().unwrap();
+        let e = Plant::try_new(&af).unwrap_err().to_string();
+        assert!(
+            e.contains("normalised form") && e.contains("dimensional form"),
+            "{e}"
+        );
     }
 
     #[test]

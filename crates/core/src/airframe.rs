@@ -7,10 +7,22 @@
 //! coefficients assume (seed 000: δa1 left aileron, δa2 right aileron, δe1/δe2 elevators,
 //! δr rudder).
 //!
+//! Two forms, exactly one per file (refused otherwise, naming the keys):
+//! - **dimensional**: `[mass]`, `[geometry]`, `[flight]`, `[aero]` and per surface
+//!   `cl_per_rad`/`cm_per_rad`/`cn_per_rad` (seed 000's data; the built-in simulator needs it);
+//! - **normalised** ([`normalised`]): `[normalised]` (moments per unit inertia, rad/s², at a
+//!   reference airspeed and density) and per surface `accel_rad_s2_per_rad`; `[flight]` is
+//!   optional there. [`Airframe::form`] says which; [`Airframe::dimensional`] is the checked
+//!   view of the dimensional data.
+//!
 //! Every value is checked (finite, positive where physical, inertia positive definite and
 //! invertible, limits ordered) and an error names the key and the file.
 
-use crate::{Mat3, MAX_SURFACES};
+pub mod normalised;
+
+pub use normalised::{Dimensional, Form, Normalised, NormalisedSigma};
+
+use crate::MAX_SURFACES;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -33,6 +45,14 @@ pub enum AirframeError {
         key: String,
         reason: String,
     },
+    /// A dimensional airframe was needed (the built-in simulator's plant) but this one is in
+    /// the normalised form.
+    #[error(
+        "airframe `{name}` is in the normalised form ([normalised], accel_rad_s2_per_rad): the \
+         built-in simulator needs the dimensional form ([mass], [geometry], [flight], [aero], \
+         cl/cm/cn_per_rad per surface)"
+    )]
+    NotDimensional { name: String },
 }
 
 /// Mass properties. Inertia about body FRD axes; the product `ixz` enters as printed in
@@ -73,10 +93,14 @@ pub struct Flight {
     pub beta_rad: f64,
 }
 
-/// Stability derivatives (dimensionless) of seed 000 eq. 5.
+/// Stability derivatives (dimensionless) of seed 000 eq. 5, plus the constant rolling and
+/// yawing moment coefficients `cl_0`, `cn_0` (default 0; e.g. propeller torque, rigging).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Aero {
+    /// Constant rolling-moment coefficient C_l0 (default 0).
+    #[serde(default)]
+    pub cl_0: f64,
     pub cl_beta: f64,
     pub cl_p: f64,
     pub cl_r: f64,
@@ -84,6 +108,9 @@ pub struct Aero {
     pub cm_0: f64,
     pub cm_alpha: f64,
     pub cm_q: f64,
+    /// Constant yawing-moment coefficient C_n0 (default 0).
+    #[serde(default)]
+    pub cn_0: f64,
     pub cn_beta: f64,
     pub cn_r: f64,
 }
@@ -145,12 +172,22 @@ impl ServoCalibration {
 #[serde(deny_unknown_fields)]
 pub struct Surface {
     pub name: String,
-    /// Rolling-moment coefficient per rad (C_l contribution).
-    pub cl_per_rad: f64,
-    /// Pitching-moment coefficient per rad (C_m contribution).
-    pub cm_per_rad: f64,
-    /// Yawing-moment coefficient per rad (C_n contribution).
-    pub cn_per_rad: f64,
+    /// Rolling-moment coefficient per rad (C_l contribution); dimensional form only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cl_per_rad: Option<f64>,
+    /// Pitching-moment coefficient per rad (C_m contribution); dimensional form only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cm_per_rad: Option<f64>,
+    /// Yawing-moment coefficient per rad (C_n contribution); dimensional form only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cn_per_rad: Option<f64>,
+    /// Angular acceleration [roll, pitch, yaw] (rad/s², body FRD) per rad of deflection at
+    /// the reference airspeed and density; normalised form only (scales with ρV²).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub accel_rad_s2_per_rad: Option<[f64; 3]>,
+    /// 1-σ uncertainty of `accel_rad_s2_per_rad` (rad/s² per rad); normalised form, optional.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sigma_accel_rad_s2_per_rad: Option<[f64; 3]>,
     /// Position limit ± (rad) of the real actuator.
     pub limit_rad: f64,
     /// Rate limit (rad/s) of the real actuator.
@@ -160,15 +197,26 @@ pub struct Surface {
     pub servo: ServoCalibration,
 }
 
-/// A whole airframe file.
+/// A whole airframe file, in one of the two forms (module doc).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Airframe {
     pub name: String,
-    pub mass: Mass,
-    pub geometry: Geometry,
-    pub flight: Flight,
-    pub aero: Aero,
+    /// Dimensional form only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass: Option<Mass>,
+    /// Dimensional form only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub geometry: Option<Geometry>,
+    /// Required in the dimensional form, optional in the normalised one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flight: Option<Flight>,
+    /// Dimensional form only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub aero: Option<Aero>,
+    /// Normalised form only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub normalised: Option<Normalised>,
     #[serde(rename = "surface")]
     pub surfaces: Vec<Surface>,
 }
@@ -205,27 +253,6 @@ impl Airframe {
         self.surfaces.len()
     }
 
-    /// Inertia matrix (kg·m², body FRD).
-    pub fn inertia(&self) -> Mat3 {
-        let m = &self.mass;
-        Mat3::new(
-            m.ixx_kg_m2,
-            0.0,
-            m.ixz_kg_m2, //
-            0.0,
-            m.iyy_kg_m2,
-            0.0, //
-            m.ixz_kg_m2,
-            0.0,
-            m.izz_kg_m2,
-        )
-    }
-
-    /// Dynamic pressure q̄ = ½ ρ V² (Pa).
-    pub fn dynamic_pressure_pa(&self) -> f64 {
-        0.5 * self.flight.air_density_kg_m3 * self.flight.airspeed_m_s.powi(2)
-    }
-
     /// Index of a surface by name.
     pub fn surface_index(&self, name: &str) -> Option<usize> {
         self.surfaces.iter().position(|s| s.name == name)
@@ -233,15 +260,27 @@ impl Airframe {
 
     fn validate(&self, path: &Path) -> Result<(), AirframeError> {
         let check = Check { path };
-        check.mass(&self.mass)?;
-        check.positive("geometry.wing_span_m", self.geometry.wing_span_m)?;
-        check.positive("geometry.mean_chord_m", self.geometry.mean_chord_m)?;
-        check.positive("geometry.wing_area_m2", self.geometry.wing_area_m2)?;
-        check.positive("flight.air_density_kg_m3", self.flight.air_density_kg_m3)?;
-        check.positive("flight.airspeed_m_s", self.flight.airspeed_m_s)?;
-        check.finite("flight.alpha_rad", self.flight.alpha_rad)?;
-        check.finite("flight.beta_rad", self.flight.beta_rad)?;
-        check.aero(&self.aero)?;
+        let form = check.form(self)?;
+        if let Some(m) = &self.mass {
+            check.mass(m)?;
+        }
+        if let Some(g) = &self.geometry {
+            check.positive("geometry.wing_span_m", g.wing_span_m)?;
+            check.positive("geometry.mean_chord_m", g.mean_chord_m)?;
+            check.positive("geometry.wing_area_m2", g.wing_area_m2)?;
+        }
+        if let Some(f) = &self.flight {
+            check.positive("flight.air_density_kg_m3", f.air_density_kg_m3)?;
+            check.positive("flight.airspeed_m_s", f.airspeed_m_s)?;
+            check.finite("flight.alpha_rad", f.alpha_rad)?;
+            check.finite("flight.beta_rad", f.beta_rad)?;
+        }
+        if let Some(a) = &self.aero {
+            check.aero(a)?;
+        }
+        if let Some(n) = &self.normalised {
+            check.normalised(n)?;
+        }
         if self.surfaces.is_empty() || self.surfaces.len() > MAX_SURFACES {
             return Err(check.bad(
                 "surface",
@@ -260,6 +299,7 @@ impl Airframe {
             if self.surfaces[..i].iter().any(|o| o.name == s.name) {
                 return Err(check.bad(&k("name"), "duplicate surface name"));
             }
+            check.surface_gains(s, form, &k)?;
             check.surface(s, &k)?;
             let c = &s.servo;
             if channels[c.channel as usize] {
@@ -273,12 +313,12 @@ impl Airframe {
 }
 
 /// The checks of [`Airframe::validate`]: each refusal names the key and the file.
-struct Check<'a> {
+pub(crate) struct Check<'a> {
     path: &'a Path,
 }
 
 impl Check<'_> {
-    fn bad(&self, key: &str, reason: &str) -> AirframeError {
+    pub(crate) fn bad(&self, key: &str, reason: &str) -> AirframeError {
         AirframeError::Invalid {
             path: self.path.to_path_buf(),
             key: key.to_string(),
@@ -286,7 +326,7 @@ impl Check<'_> {
         }
     }
 
-    fn finite(&self, key: &str, v: f64) -> Result<(), AirframeError> {
+    pub(crate) fn finite(&self, key: &str, v: f64) -> Result<(), AirframeError> {
         if v.is_finite() {
             Ok(())
         } else {
@@ -294,7 +334,7 @@ impl Check<'_> {
         }
     }
 
-    fn positive(&self, key: &str, v: f64) -> Result<(), AirframeError> {
+    pub(crate) fn positive(&self, key: &str, v: f64) -> Result<(), AirframeError> {
         self.finite(key, v)?;
         if v > 0.0 {
             Ok(())
@@ -325,6 +365,8 @@ impl Check<'_> {
     /// Finite stability derivatives.
     fn aero(&self, a: &Aero) -> Result<(), AirframeError> {
         for (k, v) in [
+            ("aero.cl_0", a.cl_0),
+            ("aero.cn_0", a.cn_0),
             ("aero.cl_beta", a.cl_beta),
             ("aero.cl_p", a.cl_p),
             ("aero.cl_r", a.cl_r),
@@ -342,9 +384,6 @@ impl Check<'_> {
     /// One surface's moment coefficients, actuator limits and servo channel (1..=16); `k`
     /// names a field of this surface.
     fn surface(&self, s: &Surface, k: &dyn Fn(&str) -> String) -> Result<(), AirframeError> {
-        self.finite(&k("cl_per_rad"), s.cl_per_rad)?;
-        self.finite(&k("cm_per_rad"), s.cm_per_rad)?;
-        self.finite(&k("cn_per_rad"), s.cn_per_rad)?;
         self.positive(&k("limit_rad"), s.limit_rad)?;
         self.positive(&k("rate_limit_rad_s"), s.rate_limit_rad_s)?;
         self.finite(&k("lag_s"), s.lag_s)?;
@@ -392,10 +431,13 @@ mod tests {
     fn shipped_airframe_is_valid_and_matches_table_1() {
         let af = Airframe::cao2019();
         assert_eq!(af.n_surfaces(), 5);
-        assert_eq!(af.mass.ixx_kg_m2, 2.56);
-        assert_eq!(af.aero.cm_q, -9.83);
-        assert_eq!(af.surfaces[4].cn_per_rad, 0.053);
-        assert!((af.dynamic_pressure_pa() - 64.5).abs() < 1e-12);
+        let d = af.dimensional().unwrap();
+        assert_eq!(af.form(), Form::Dimensional);
+        assert_eq!(d.mass.ixx_kg_m2, 2.56);
+        assert_eq!(d.aero.cm_q, -9.83);
+        assert_eq!(d.aero.cl_0, 0.0);
+        assert_eq!(d.surface_coefficients(4)[2], 0.053);
+        assert!((d.dynamic_pressure_pa() - 64.5).abs() < 1e-12);
     }
 
     fn err_of(text: &str) -> String {

@@ -126,6 +126,16 @@ impl Isolator {
         }
     }
 
+    /// Replace the effectiveness columns (rad/s² per rad), e.g. when the model is scheduled
+    /// at a new airspeed. The window's sums are kept: they mix the old and new scale only
+    /// while the airspeed changes within one window (tens of ms to a few hundred ms).
+    pub fn set_effectiveness(&mut self, b: &Effectiveness) {
+        self.b = *b;
+        for j in 0..self.n_surf {
+            self.bb[j] = b.column(j).norm_squared();
+        }
+    }
+
     /// Start a new window.
     pub fn reset(&mut self) {
         self.n = 0.0;

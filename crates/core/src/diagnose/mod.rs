@@ -11,6 +11,7 @@
 //! are repeated here and a test in `link` checks that they agree.
 
 use crate::estimate::Estimate;
+use crate::model::FlightCondition;
 use crate::{SurfaceVec, Vec3, MAX_SURFACES};
 
 pub mod debounce;
@@ -124,4 +125,8 @@ pub trait Diagnoser: Send {
     fn name(&self) -> &'static str;
     fn reset(&mut self);
     fn step(&mut self, input: &DiagnosisInput, dt_s: f64) -> Diagnosis;
+    /// Schedule the diagnoser's model (model terms, isolation columns) at the measured flight
+    /// condition for the following steps; without a call the airframe's reference condition
+    /// holds. Must not allocate; a no-op for diagnosers without a model.
+    fn set_condition(&mut self, condition: &FlightCondition);
 }

@@ -41,6 +41,9 @@ impl Diagnoser for Px4AttitudeRule {
         "px4"
     }
 
+    /// The attitude rule has no model: nothing to schedule.
+    fn set_condition(&mut self, _condition: &crate::model::FlightCondition) {}
+
     fn reset(&mut self) {
         self.above_s = 0.0;
         self.below_s = 0.0;

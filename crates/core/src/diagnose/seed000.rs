@@ -249,6 +249,11 @@ impl Diagnoser for Seed000Diagnoser {
         "seed000"
     }
 
+    fn set_condition(&mut self, condition: &crate::model::FlightCondition) {
+        self.model = self.model.scheduled(condition);
+        self.isolator.set_effectiveness(self.model.b());
+    }
+
     fn reset(&mut self) {
         self.residual.reset();
         self.indicator.reset();

@@ -19,10 +19,18 @@
 //! trade-off. **(reading)** The seed's observer equations were lost in extraction; this is the
 //! standard high-gain form whose error polynomial is the seed's `λ² + a1 λ + a2`.
 //!
-//! Discretisation: forward Euler over `dt_s` with the input applied over the interval; stable
-//! for `dt_s < ε / a1` roughly (checked by [`HighGainParams::validate`] against 1 ms… the
-//! caller's dt is not known there, so `step` clamps the correction gains so that
-//! `dt·a1/ε ≤ 1` and `dt²·a2/ε² ≤ 1`).
+//! Discretisation: forward Euler over `dt_s` with the input applied over the interval and the
+//! output error of the interval's first sample. Euler's error map
+//! `[[1 − h a1/ε, h], [−h a2/ε², 1]]` is stable only for short steps (with a1 = 2, a2 = 1 at
+//! h = ε/a1 its poles are a double 0.5; the former gain clamp at longer steps left them on the
+//! unit circle, so f̂ oscillated undamped at 25-50 Hz telemetry). A sample interval longer
+//! than ε / (2 max(a1, √a2)) (5 ms with the defaults: the built-in SITL's 250 Hz is one step,
+//! unchanged) is therefore split into equal sub-steps, the measurement interpolated linearly
+//! between the two samples and φ re-evaluated at it (the input held).
+//!
+//! Per-second and per-sample parameters: a1, a2 are dimensionless, ε is in seconds; none is
+//! per sample, so the observer's poles (roots / ε, in 1/s) do not move with the telemetry rate.
+//! The sub-step length follows from ε, a1, a2 alone.
 
 use super::{Estimate, FaultEstimator, Sample};
 use crate::model::ControlModel;
@@ -107,9 +115,38 @@ impl HighGainObserver {
     }
 }
 
+impl HighGainObserver {
+    /// Longest Euler step (s): ε / (2 max(a1, √a2)), where the error dynamics' Euler map
+    /// has its poles well inside the unit circle.
+    fn max_substep_s(&self) -> f64 {
+        0.5 * self.p.epsilon_s / self.p.a1.max(self.p.a2.sqrt())
+    }
+
+    /// One Euler step of length `h_s` with the output error at the measurement `y` and the
+    /// known part `self.partial + bu`.
+    #[inline]
+    fn euler(&mut self, y: &Vec3, bu: &Vec3, h_s: f64) {
+        let e = y - self.x1;
+        let k1 = (h_s * self.p.a1 / self.p.epsilon_s).min(1.0);
+        let k2 = (h_s * h_s * self.p.a2 / (self.p.epsilon_s * self.p.epsilon_s)).min(1.0);
+        let phi = self.partial + bu;
+        self.x1 += (phi + self.x2) * h_s + e * k1;
+        self.x2 += e * (k2 / h_s.max(1e-12));
+    }
+}
+
 impl FaultEstimator for HighGainObserver {
     fn name(&self) -> &'static str {
         "highgain"
+    }
+
+    /// The model is scheduled and the pending known part φ(y) = A(y) y + Q of the last sample
+    /// is recomputed with it.
+    fn set_condition(&mut self, condition: &crate::model::FlightCondition) {
+        self.model = self.model.scheduled(condition);
+        if self.primed {
+            self.partial = self.model.a(&self.y_prev) * self.y_prev + self.model.q();
+        }
     }
 
     fn reset(&mut self) {
@@ -121,13 +158,20 @@ impl FaultEstimator for HighGainObserver {
         let y = s.gyro_rad_s;
         if self.primed {
             // Propagate over the interval with the previous sample's output error and the
-            // input applied during the interval.
-            let e = self.y_prev - self.x1;
-            let k1 = (dt_s * self.p.a1 / self.p.epsilon_s).min(1.0);
-            let k2 = (dt_s * dt_s * self.p.a2 / (self.p.epsilon_s * self.p.epsilon_s)).min(1.0);
-            let phi = self.partial + self.model.b() * s.surfaces_rad;
-            self.x1 += (phi + self.x2) * dt_s + e * k1;
-            self.x2 += e * (k2 / dt_s.max(1e-12));
+            // input applied during it; a long interval in equal sub-steps (module doc).
+            let n = (dt_s / self.max_substep_s()).ceil().max(1.0);
+            let h = dt_s / n;
+            let bu = self.model.b() * s.surfaces_rad;
+            for i in 0..n as usize {
+                let y_i = if i == 0 {
+                    self.y_prev
+                } else {
+                    let y_i = self.y_prev + (y - self.y_prev) * (i as f64 / n);
+                    self.partial = self.model.a(&y_i) * y_i + self.model.q();
+                    y_i
+                };
+                self.euler(&y_i, &bu, h);
+            }
         } else {
             self.x1 = y;
             self.primed = true;
@@ -163,5 +207,27 @@ mod tests {
             }
         )
         .is_err());
+    }
+
+    /// Telemetry rates (1 ms built-in, 50, 40, 25 Hz): stable, unbiased, converging. Prints
+    /// the figures (`cargo test -p mavftc-core --release low_rates -- --nocapture`).
+    #[test]
+    fn low_rates_highgain() {
+        let model = ControlModel::from_airframe(&Airframe::cao2019());
+        let f = Vec3::new(0.5, -0.3, 0.2);
+        for dt in [1e-3, 4e-3, 20e-3, 25e-3] {
+            let mut o = HighGainObserver::new(model, &HighGainParams::default()).unwrap();
+            let r = crate::estimate::fly_model_sampled(&mut o, &model, f, 2.0, 8.0, dt);
+            println!(
+                "highgain dt {:>5.1} ms: bias {:.2e} rad/s2, converged {:.3} s, max |f| {:.3}",
+                dt * 1e3,
+                r.bias_rad_s2.norm(),
+                r.convergence_s,
+                r.max_fault_rad_s2
+            );
+            assert!(r.bias_rad_s2.norm() < 0.02 * f.norm(), "dt {dt}: {r:?}");
+            assert!(r.convergence_s < 1.0, "dt {dt}: {r:?}");
+            assert!(r.max_fault_rad_s2 < 2.0 * f.norm(), "dt {dt}: {r:?}");
+        }
     }
 }

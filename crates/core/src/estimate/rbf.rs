@@ -25,8 +25,17 @@
 //! term can still grow ‖Ŵ‖ when the gradient is large, an update that would leave the ball
 //! ‖Ŵ‖ ≤ max(M_w, previous ‖Ŵ‖) is scaled back onto it (discrete projection). A sample
 //! interval longer than half the inverse of the fastest error-dynamics rate (max(λmax(H), ω),
-//! below) is split into equal sub-steps with the same y and u, so that slow telemetry cannot
-//! make the discretisation unstable.
+//! below) is split into equal sub-steps with the same u, so that slow telemetry cannot make
+//! the discretisation unstable. With two sub-steps (sample intervals up to twice that bound,
+//! ≈ 7.9 ms with the defaults: the built-in SITL's 250 Hz) the second one uses the new
+//! sample's y, as before; with more (25-50 Hz telemetry: 6-7 sub-steps) sub-step i uses y
+//! interpolated linearly between the two samples, which removes most of the f̂ bias that a
+//! held y leaves at low rates (figures printed by `low_rates_rbf`).
+//!
+//! Per-second and per-sample parameters: Qₗ and P set H = ½ P⁻¹ Qₗ in 1/s, γ is an
+//! adaptation gain per second (Ŵ̇ is integrated over the sample interval), M_w, the centres
+//! and the width are in the residual's units (rad/s). None is per sample: the observer's
+//! dynamics do not change with the telemetry rate, only the sub-step count does.
 //!
 //! Weight-loop dynamics: near e_m = 0 (η ≈ constant) the pair (e_m, f̂) obeys
 //! `ë_m + H ė_m + γ‖η‖² P e_m ≈ −ḟ − ṙ` — a second-order loop with ω² ≈ γ‖η‖²λ(P) and
@@ -72,6 +81,8 @@ pub struct RbfObserver {
     prev_proj: f64,
     /// Longest integration step (s); longer sample intervals are split.
     max_substep_s: f64,
+    /// The previous sample's gyro (rad/s), for the interpolation of long intervals.
+    y_prev: Vec3,
 }
 
 impl RbfObserver {
@@ -129,6 +140,7 @@ impl RbfObserver {
             prev_e: Vec3::zeros(),
             prev_proj: 0.0,
             max_substep_s,
+            y_prev: Vec3::zeros(),
         }
     }
 
@@ -222,6 +234,18 @@ impl FaultEstimator for RbfObserver {
         "rbf"
     }
 
+    /// The model is scheduled and the pending rate `A(y) x̂ + K e_m + Q` of the last sample
+    /// is recomputed with it, so the next interval is integrated with the new condition.
+    fn set_condition(&mut self, condition: &crate::model::FlightCondition) {
+        self.model = self.model.scheduled(condition);
+        if self.primed {
+            let y = self.x_hat - self.prev_e;
+            let a = self.model.a(&y);
+            let k = -(self.h + a);
+            self.partial_rate = a * self.x_hat + k * self.prev_e + self.model.q();
+        }
+    }
+
     fn reset(&mut self) {
         self.w.iter_mut().for_each(|w| *w = Vec3::zeros());
         self.primed = false;
@@ -241,7 +265,12 @@ impl FaultEstimator for RbfObserver {
             let h_s = dt_s / n;
             let bu = self.model.b() * s.surfaces_rad;
             for i in 0..n as usize {
-                if i > 0 {
+                if i > 0 && n > 2.0 {
+                    // Slow telemetry: the measurement interpolated between the samples.
+                    let y_i = self.y_prev + (y - self.y_prev) * (i as f64 / n);
+                    let a_i = self.model.a(&y_i);
+                    self.post_step(&y_i, &a_i, &(-(self.h + a_i)));
+                } else if i > 0 {
                     self.post_step(&y, &a, &k);
                 }
                 self.update_weights(h_s);
@@ -256,6 +285,7 @@ impl FaultEstimator for RbfObserver {
             self.primed = true;
         }
         let (e, f_hat) = self.post_step(&y, &a, &k);
+        self.y_prev = y;
         Estimate {
             x_hat_rad_s: self.x_hat,
             fault_rad_s2: f_hat,
@@ -332,5 +362,27 @@ mod tests {
             max = max.max(o.weight_norm());
         }
         assert!(max < 0.5 * 1.05, "‖Ŵ‖ reached {max}");
+    }
+
+    /// Telemetry rates (1 ms built-in, 50, 40, 25 Hz): stable, unbiased, converging. Prints
+    /// the figures (`cargo test -p mavftc-core --release low_rates -- --nocapture`).
+    #[test]
+    fn low_rates_rbf() {
+        let model = ControlModel::from_airframe(&Airframe::cao2019());
+        let f = Vec3::new(0.5, -0.3, 0.2);
+        for dt in [1e-3, 4e-3, 20e-3, 25e-3] {
+            let mut o = observer(&RbfParams::default());
+            let r = crate::estimate::fly_model_sampled(&mut o, &model, f, 2.0, 8.0, dt);
+            println!(
+                "rbf dt {:>5.1} ms: bias {:.2e} rad/s2, converged {:.3} s, max |f| {:.3}",
+                dt * 1e3,
+                r.bias_rad_s2.norm(),
+                r.convergence_s,
+                r.max_fault_rad_s2
+            );
+            assert!(r.bias_rad_s2.norm() < 0.02 * f.norm(), "dt {dt}: {r:?}");
+            assert!(r.convergence_s < 1.0, "dt {dt}: {r:?}");
+            assert!(r.max_fault_rad_s2 < 2.0 * f.norm(), "dt {dt}: {r:?}");
+        }
     }
 }

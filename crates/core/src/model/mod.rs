@@ -1,7 +1,10 @@
 //! Control-oriented model of the attitude plant (seed 000 eq. 6): `ẋ = A(x) x + B u + Q`.
 //!
-//! Inputs: an [`Airframe`](crate::Airframe). Outputs: `A(x)` (1/s), `B` (rad/s² per rad
-//! of each surface), `Q` (rad/s²), all in body FRD, `x = [p, q, r]` in rad/s.
+//! Inputs: an [`Airframe`](crate::Airframe) in either form, optionally a measured
+//! [`FlightCondition`] ([`ControlModel::scheduled`], [`schedule`]). Outputs: `A(x)` (1/s),
+//! `B` (rad/s² per rad of each surface), `Q` (rad/s²), all in body FRD, `x = [p, q, r]` in
+//! rad/s. `Q` holds the constant moments (`C_l0 + C_lβ β`, `C_M1 + C_mα α`, `C_n0 + C_nβ β`)
+//! and, in the normalised form, the specific-force term `K (a_y, a_z)`.
 //!
 //! **(reading)** The printed eq. 7 lost its signs in extraction, so the factorisation is
 //! derived from eq. 3 itself: with inertia `I`, the rate-damping moment `D x`
@@ -15,8 +18,18 @@
 //!
 //! which equals the right-hand side of eq. 3 for every x and u (tested against the
 //! independent implementation in `mavftc_sitl::plant`, whose tests hold the check).
+//!
+//! A normalised airframe (`airframe::normalised`) gives `I⁻¹ D`, `I⁻¹ M_δ` and `I⁻¹ M_0`
+//! directly; it is held in the same matrices with its inertia shape as `I` (identity and no
+//! gyroscopic term without one), so both forms give the same `A`, `B`, `Q` (tested).
 
+pub mod schedule;
+
+pub use schedule::{FlightCondition, AIRSPEED_FLOOR_M_S, LEVEL_FLIGHT_SPECIFIC_FORCE_M_S2};
+
+use crate::airframe::Form;
 use crate::{Airframe, Effectiveness, Mat3, SurfaceVec, Vec3};
+use nalgebra::Matrix3x2;
 
 /// Skew-symmetric cross-product matrix: `skew(a) b = a × b`.
 #[inline]
@@ -36,6 +49,8 @@ pub struct ControlModel {
     q: Vec3,
     /// Whether `A(x)` has the rigid-body term `−I⁻¹ [x]ₓ I` (false for a rate-loop model).
     gyroscopic: bool,
+    /// The unscheduled matrices and the reference condition ([`schedule`]).
+    reference: Option<schedule::Reference>,
 }
 
 /// Relative errors applied to a model to study mismatch (1.0 = exact).
@@ -60,22 +75,31 @@ impl Default for Mismatch {
 }
 
 impl ControlModel {
+    /// The model of a validated airframe of either form, at its reference condition.
     pub fn from_airframe(af: &Airframe) -> Self {
         Self::with_mismatch(af, &Mismatch::default())
     }
 
     /// The model an estimator would hold if its airframe data were off by `mm`.
     pub fn with_mismatch(af: &Airframe, mm: &Mismatch) -> Self {
-        let inertia = af.inertia() * mm.inertia;
+        match (af.form(), af.dimensional()) {
+            (Form::Dimensional, Ok(d)) => Self::dimensional(af, &d, mm),
+            _ => Self::normalised(af, mm),
+        }
+    }
+
+    /// From the dimensional data (seed 000 eqs. 3-5).
+    fn dimensional(af: &Airframe, d: &crate::airframe::Dimensional, mm: &Mismatch) -> Self {
+        let inertia = d.inertia() * mm.inertia;
         // Invertibility is guaranteed by airframe validation.
         let inertia_inv = inertia.try_inverse().unwrap_or_else(Mat3::zeros);
-        let qs = af.dynamic_pressure_pa() * af.geometry.wing_area_m2;
+        let qs = d.dynamic_pressure_pa() * d.geometry.wing_area_m2;
         let (b, c, v) = (
-            af.geometry.wing_span_m,
-            af.geometry.mean_chord_m,
-            af.flight.airspeed_m_s,
+            d.geometry.wing_span_m,
+            d.geometry.mean_chord_m,
+            d.flight.airspeed_m_s,
         );
-        let a = &af.aero;
+        let a = d.aero;
         let damping = Mat3::new(
             qs * b * a.cl_p * b / (2.0 * v),
             0.0,
@@ -88,18 +112,19 @@ impl ControlModel {
             qs * b * a.cn_r * b / (2.0 * v),
         ) * mm.damping;
         let mut m_delta = Effectiveness::zeros();
-        for (j, s) in af.surfaces.iter().enumerate() {
-            m_delta[(0, j)] = qs * b * s.cl_per_rad * mm.control;
-            m_delta[(1, j)] = qs * c * s.cm_per_rad * mm.control;
-            m_delta[(2, j)] = qs * b * s.cn_per_rad * mm.control;
+        for j in 0..af.n_surfaces() {
+            let [cl, cm, cn] = d.surface_coefficients(j);
+            m_delta[(0, j)] = qs * b * cl * mm.control;
+            m_delta[(1, j)] = qs * c * cm * mm.control;
+            m_delta[(2, j)] = qs * b * cn * mm.control;
         }
-        let (alpha, beta) = (af.flight.alpha_rad, af.flight.beta_rad);
+        let (alpha, beta) = (d.flight.alpha_rad, d.flight.beta_rad);
         let m0 = Vec3::new(
-            qs * b * a.cl_beta * beta,
+            qs * b * (a.cl_0 + a.cl_beta * beta),
             qs * c * (a.cm_0 + a.cm_alpha * alpha),
-            qs * b * a.cn_beta * beta,
+            qs * b * (a.cn_0 + a.cn_beta * beta),
         );
-        Self {
+        let model = Self {
             n_surfaces: af.n_surfaces(),
             inertia,
             inertia_inv,
@@ -107,6 +132,63 @@ impl ControlModel {
             b: inertia_inv * m_delta,
             q: inertia_inv * m0,
             gyroscopic: true,
+            reference: None,
+        };
+        let reference = schedule::Reference::of(
+            &model,
+            d.flight.airspeed_m_s,
+            d.flight.air_density_kg_m3,
+            Matrix3x2::zeros(),
+        );
+        Self {
+            reference: Some(reference),
+            ..model
+        }
+    }
+
+    /// From the `[normalised]` data: `I` = the inertia shape (identity, no gyroscopic term,
+    /// without one), `D` = `I · rate_damping`, so that `I⁻¹ D` is the file's matrix; `B` and
+    /// `Q` as given, `Q` including `K` at [`LEVEL_FLIGHT_SPECIFIC_FORCE_M_S2`]. `mm.inertia`
+    /// divides every per-inertia term (as a larger `I` would), the others multiply theirs.
+    fn normalised(af: &Airframe, mm: &Mismatch) -> Self {
+        let Some(n) = &af.normalised else {
+            return Self::rate_loop(1.0);
+        };
+        let (inertia, gyroscopic) = match n.inertia_shape() {
+            Some(i) => (i, true),
+            None => (Mat3::identity(), false),
+        };
+        let inertia_inv = inertia.try_inverse().unwrap_or_else(Mat3::identity);
+        let d = Mat3::from_fn(|i, j| n.rate_damping_per_s[i][j]) * (mm.damping / mm.inertia);
+        let mut b = Effectiveness::zeros();
+        for (j, s) in af.surfaces.iter().enumerate() {
+            let a = s.accel_rad_s2_per_rad.unwrap_or([0.0; 3]);
+            for i in 0..3 {
+                b[(i, j)] = a[i] * mm.control / mm.inertia;
+            }
+        }
+        let k = Matrix3x2::from_fn(|i, j| n.specific_force_rad_s2_per_m_s2[i][j] / mm.inertia);
+        let c0 = Vec3::from_fn(|i, _| n.constant_rad_s2[i] / mm.inertia);
+        let model = Self {
+            n_surfaces: af.n_surfaces(),
+            inertia,
+            inertia_inv,
+            damping: inertia * d,
+            b,
+            q: c0 + schedule::specific_force_term(&k, &LEVEL_FLIGHT_SPECIFIC_FORCE_M_S2),
+            gyroscopic,
+            reference: None,
+        };
+        let mut reference = schedule::Reference::of(
+            &model,
+            n.reference_airspeed_m_s,
+            n.reference_density_kg_m3,
+            k,
+        );
+        reference.q_aero = c0;
+        Self {
+            reference: Some(reference),
+            ..model
         }
     }
 
@@ -126,6 +208,7 @@ impl ControlModel {
             b,
             q: Vec3::zeros(),
             gyroscopic: false,
+            reference: None,
         }
     }
 
