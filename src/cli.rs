@@ -307,6 +307,8 @@ fn run_sitl(a: SitlArgs) -> Result<()> {
         Some(p) => Airframe::load(p)?,
         None => Airframe::cao2019(),
     };
+    // The simulator's plant needs the dimensional form: refuse a normalised airframe here.
+    af.dimensional()?;
     let scenario = match &a.scenario {
         Some(p) => Scenario::load(p, &af)?,
         None => Scenario::default(),

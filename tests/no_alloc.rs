@@ -1,33 +1,41 @@
-//! The per-step hot path (observer + FTC + allocation, and the simulator) does not allocate.
+//! The per-step hot path (observer + FTC + allocation, and the simulator) does not allocate,
+//! nor does scheduling the model, the observers and the diagnoser at a flight condition.
 
 use mavftc::allocate::pinv::Redistributed;
 use mavftc::allocate::{Allocator, SurfaceBounds};
 use mavftc::config::Config;
 use mavftc::control::ftc::{FtcController, FtcVariant};
 use mavftc::control::Controller;
+use mavftc::diagnose::{Diagnoser, DiagnosisInput, DiagnosisParams, Seed000Diagnoser};
+use mavftc::estimate::highgain::{HighGainObserver, HighGainParams};
 use mavftc::estimate::rbf::RbfObserver;
 use mavftc::estimate::{FaultEstimator, Sample};
-use mavftc::model::ControlModel;
+use mavftc::model::{ControlModel, FlightCondition};
 use mavftc::reproduce::cao2019::reference;
 use mavftc::sitl::disturbance::DisturbanceConfig;
 use mavftc::sitl::sim::{SimConfig, Simulator};
 use mavftc::sitl::{Airframe, SurfaceVec, Vec3};
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
 
 thread_local! {
     /// Only allocations made by the thread running the steps are counted: the test harness's
     /// own threads allocate at times of their own (seen with RUST_BACKTRACE=1).
     static COUNTED: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+    /// Allocations counted on this thread (so that tests running in parallel do not see
+    /// each other's).
+    static ALLOCS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+fn allocs() -> usize {
+    ALLOCS.with(|n| n.get())
 }
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
         if COUNTED.with(|c| c.get()) {
-            ALLOCS.fetch_add(1, Ordering::Relaxed);
+            ALLOCS.with(|n| n.set(n.get() + 1));
         }
         unsafe { System.alloc(l) }
     }
@@ -82,7 +90,7 @@ fn step_does_not_allocate() {
     for k in 0..10 {
         step(k);
     }
-    let before = ALLOCS.load(Ordering::Relaxed);
+    let before = allocs();
     assert!(
         before > 0,
         "the counter must see the set-up's allocations on this thread"
@@ -90,9 +98,61 @@ fn step_does_not_allocate() {
     for k in 10..5000 {
         step(k);
     }
-    assert_eq!(
-        ALLOCS.load(Ordering::Relaxed) - before,
-        0,
-        "the step allocated"
-    );
+    assert_eq!(allocs() - before, 0, "the step allocated");
+}
+
+#[test]
+fn scheduling_does_not_allocate() {
+    COUNTED.with(|c| c.set(true));
+    let af = Airframe::cao2019()
+        .to_normalised()
+        .expect("dimensional airframe");
+    let cfg = Config::default();
+    let model = ControlModel::from_airframe(&af);
+    let mut rbf = RbfObserver::new(model, &cfg.observer);
+    let mut hg = HighGainObserver::new(model, &HighGainParams::default()).expect("defaults");
+    let limits = [0.4; 5];
+    let mut diag =
+        Seed000Diagnoser::new(model, &limits, &DiagnosisParams::default(), &cfg.observer)
+            .expect("defaults");
+    let dt = 25e-3;
+    let mut step = |k: usize| {
+        let t = k as f64 * dt;
+        let c = FlightCondition {
+            airspeed_m_s: 20.0 + 5.0 * (0.3 * t).sin(),
+            density_kg_m3: 1.2,
+            specific_force_m_s2: (k % 2 == 0).then(|| Vec3::new(0.1, 0.2, -9.8)),
+        };
+        let m = model.scheduled(&c);
+        rbf.set_condition(&c);
+        hg.set_condition(&c);
+        diag.set_condition(&c);
+        let s = Sample {
+            t_s: t,
+            gyro_rad_s: Vec3::new(0.1 * t.sin(), 0.0, 0.05),
+            surfaces_rad: SurfaceVec::from_fn(|j, _| 0.01 * j as f64),
+        };
+        let est = rbf.step(&s, dt);
+        hg.step(&s, dt);
+        let d = diag.step(
+            &DiagnosisInput {
+                t_s: t,
+                estimate: &est,
+                gyro_rad_s: s.gyro_rad_s,
+                surfaces_rad: s.surfaces_rad,
+                attitude_rad: None,
+            },
+            dt,
+        );
+        assert!(m.q().iter().all(|v| v.is_finite()) && d.residual_norm.is_finite());
+    };
+    for k in 0..10 {
+        step(k);
+    }
+    let before = allocs();
+    assert!(before > 0, "the counter must see the set-up's allocations");
+    for k in 10..2000 {
+        step(k);
+    }
+    assert_eq!(allocs() - before, 0, "scheduling allocated");
 }

@@ -23,6 +23,14 @@
 //!    gyro detection takes precedence (a gyro bias b also shows in f̂ as ≈ −A(y) b). Without
 //!    attitude gyro faults are not isolable by this detector (see [`super::gyro`]).
 //!
+//! Sample rate: every duration (`arm_s`, `filter_tau_s`, `hold_s`, `strong_hold_s`, `clear_s`,
+//! `isolation_window_s`, `isolation_settle_s`, `gyro_hold_s`) is in seconds and is
+//! accumulated from `dt_s`, so it means the same at 250 Hz and at 25-50 Hz telemetry (a
+//! hold shorter than one sample interval acts after one sample); the filters are
+//! discretised exactly (`1 − exp(−dt/τ)`). The one per-sample parameter is
+//! `indicator_window` (seed 003's d(k) window, in samples). [`Diagnoser::set_condition`]
+//! schedules the model terms and the isolator's columns at the measured airspeed.
+//!
 //! Flags: ACTUATOR | STUCK/HARDOVER/FLOAT/LOSS_OF_EFFECTIVENESS for an isolated surface,
 //! ADDITIVE for an unattributed moment fault, GYRO | GYRO_BIAS/GYRO_DRIFT for a gyro axis.
 
@@ -329,6 +337,7 @@ mod tests {
             &m,
             &mut d,
             3500,
+            1e-3,
             |_| Vec3::zeros(),
             |t, dg| {
                 last = *dg;
@@ -345,16 +354,51 @@ mod tests {
         assert_eq!(last.effectiveness[4], 0.0);
     }
 
-    /// Step `d` for `steps` ms on a manoeuvre with the rudder stuck at 0.3 rad from 2.5 s, plus
+    /// At 40 Hz and 25 Hz telemetry the same stuck rudder is detected within two samples
+    /// of the hold and blamed on the rudder, scheduled at a different airspeed too.
+    #[test]
+    fn a_stuck_rudder_at_telemetry_rates() {
+        for dt in [25e-3, 40e-3] {
+            let (m, mut d) = diag();
+            let c = crate::model::FlightCondition {
+                airspeed_m_s: 12.0,
+                density_kg_m3: 1.29,
+                specific_force_m_s2: None,
+            };
+            let m = m.scheduled(&c);
+            d.set_condition(&c);
+            let (mut first, mut last) = (None, Diagnosis::default());
+            let steps = (4.0 / dt) as usize;
+            fly_stuck_rudder(
+                &m,
+                &mut d,
+                steps,
+                dt,
+                |_| Vec3::zeros(),
+                |t, dg| {
+                    last = *dg;
+                    if dg.detected && first.is_none() {
+                        first = Some(t - 2.5);
+                    }
+                },
+            );
+            let first = first.unwrap();
+            assert!(first < 0.04 + 2.0 * dt, "dt {dt}: {first}");
+            assert_eq!(last.element, Some(Element::Surface(4)), "dt {dt}: {last:?}");
+            assert_eq!(last.class, Some(FaultClass::Stuck), "dt {dt}: {last:?}");
+        }
+    }
+
+    /// Step `d` for `steps` samples of `dt` s on a manoeuvre with the rudder stuck at 0.3 rad from 2.5 s, plus
     /// `extra(t)` in the fault estimate; `each(t, diagnosis)` sees every step.
     fn fly_stuck_rudder(
         m: &ControlModel,
         d: &mut Seed000Diagnoser,
         steps: usize,
+        dt: f64,
         extra: impl Fn(f64) -> Vec3,
         mut each: impl FnMut(f64, &Diagnosis),
     ) {
-        let dt = 1e-3;
         for k in 0..steps {
             let t = k as f64 * dt;
             let mut u = SurfaceVec::zeros();
@@ -395,7 +439,7 @@ mod tests {
             }
         };
         let (mut at, mut last) = (Diagnosis::default(), Diagnosis::default());
-        fly_stuck_rudder(&m, &mut d, 5000, drift, |t, dg| {
+        fly_stuck_rudder(&m, &mut d, 5000, 1e-3, drift, |t, dg| {
             last = *dg;
             if (t - 3.7).abs() < 0.5e-3 {
                 at = *dg;
