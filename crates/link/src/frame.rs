@@ -305,7 +305,7 @@ impl FrameParser {
 
 /// Whether our dialect defines message `id` (a CRC_EXTRA of 0 is also a valid value, so the
 /// rare known id with extra 0 is confirmed by the dialect's table).
-fn known_id(id: u32) -> bool {
+pub fn known_id(id: u32) -> bool {
     MavMessage::extra_crc(id) != 0 || MavMessage::default_message_from_id(id).is_some()
 }
 

@@ -5,7 +5,7 @@
 //! framer and the SITL face, the only code that names dialect types; see [`dialect`]), the
 //! [`companion`] pipeline, the process runners ([`run`]), the SITL's MAVLink face
 //! ([`sitl_face`]), the parameter file ([`config`]), MAVLink 2 [`signing`] and the hot path's
-//! [`latency`] histogram.
+//! [`latency`] histogram, telemetry logs ([`tlog`]) and their [`replay`] through the companion.
 //!
 //! Depends on `mavftc-core` and `mavftc-sitl`; may not import the arena (the dependency graph
 //! enforces it: the arena depends on this crate).
@@ -16,7 +16,9 @@ pub mod dialect;
 pub mod frame;
 pub mod latency;
 pub mod mapping;
+pub mod replay;
 pub mod run;
 pub mod signing;
 pub mod sitl_face;
+pub mod tlog;
 pub mod transport;

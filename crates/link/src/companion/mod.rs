@@ -210,6 +210,16 @@ impl Companion {
         self.latest.est.fault_rad_s2
     }
 
+    /// The diagnosis in force (the last sample's, or held), for traces.
+    pub fn diagnosis(&self) -> mavftc_core::diagnose::Diagnosis {
+        self.latest.diag
+    }
+
+    /// Timestamp of the last admitted gyro sample (µs, autopilot clock).
+    pub fn last_sample_us(&self) -> Option<u64> {
+        self.ingest.last_sample_us()
+    }
+
     pub fn mode(&self) -> OutputMode {
         self.mode
     }

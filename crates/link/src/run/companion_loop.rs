@@ -105,10 +105,12 @@ impl Edge {
         self.on_link_events();
         let now = self.t0.elapsed().as_secs_f64();
         let wall = self.sender.stamp();
+        let unix_us = self.sender.tlog_time_us();
         self.parser.push(&self.buf[..n]);
         while let Some((h, msg, _)) =
             next_admitted(&mut self.parser, &mut self.signing, &mut self.sender, wall)
         {
+            self.sender.log_frame(unix_us, self.parser.last_frame());
             self.messages_in += 1;
             self.on_frame(now, &h, &msg);
         }
@@ -139,34 +141,9 @@ impl Edge {
         }
     }
 
-    /// One frame to the companion; ATTITUDE carries rates too: they go in as a (lower-grade)
-    /// gyro sample.
+    /// One frame to the companion ([`deliver`]).
     fn on_frame(&mut self, now: f64, h: &MavHeader, msg: &MavMessage) {
-        let (sys, comp) = (h.system_id as u8, h.component_id);
-        match mapping::decode(msg) {
-            Ok(inb) => {
-                self.comp.on_message(now, sys, comp, &inb, &mut self.out);
-                match mapping::attitude_rates(msg) {
-                    Some(Ok((t, rates))) => {
-                        let g = mapping::Inbound::Gyro {
-                            time_us: t,
-                            rates_rad_s: rates,
-                            source: mapping::GyroSource::Attitude,
-                        };
-                        self.comp.on_message(now, sys, comp, &g, &mut self.out);
-                    }
-                    Some(Err(e)) => {
-                        tracing::debug!("rejected: {e}");
-                        self.comp.on_rejected();
-                    }
-                    None => {}
-                }
-            }
-            Err(e) => {
-                tracing::debug!("rejected: {e}");
-                self.comp.on_rejected();
-            }
-        }
+        deliver(&mut self.comp, now, h, msg, &mut self.out);
     }
 
     /// The companion's periodic work; its output is all low priority.
@@ -224,10 +201,61 @@ impl Edge {
                 .signing
                 .as_ref()
                 .map(|s| s.summary(self.sender.signed, self.sender.sign_errors)),
+            tlog: self.sender.finish_tlog(),
+            transitions: crate::replay::transitions_from_events(&events),
             detections,
             events,
         }
     }
+}
+
+/// One decoded frame from `h`'s sender to the companion, as the live loop and the replay
+/// ([`crate::replay`]) both do it: the mapped message, then ATTITUDE's rates as a (lower-grade)
+/// gyro sample; a value the mapping refuses is counted ([`Companion::on_rejected`]).
+pub fn deliver(
+    comp: &mut Companion,
+    now_s: f64,
+    h: &MavHeader,
+    msg: &MavMessage,
+    out: &mut Vec<MavMessage>,
+) {
+    let (sys, cid) = (h.system_id as u8, h.component_id);
+    match mapping::decode(msg) {
+        Ok(inb) => {
+            comp.on_message(now_s, sys, cid, &inb, out);
+            match mapping::attitude_rates(msg) {
+                Some(Ok((t, rates))) => {
+                    let g = mapping::Inbound::Gyro {
+                        time_us: t,
+                        rates_rad_s: rates,
+                        source: mapping::GyroSource::Attitude,
+                    };
+                    comp.on_message(now_s, sys, cid, &g, out);
+                }
+                Some(Err(e)) => {
+                    tracing::debug!("rejected: {e}");
+                    comp.on_rejected();
+                }
+                None => {}
+            }
+        }
+        Err(e) => {
+            tracing::debug!("rejected: {e}");
+            comp.on_rejected();
+        }
+    }
+}
+
+/// The period of [`Companion::on_tick`] in the live loop (10 ms); the replay ticks at the
+/// same period on the log's clock.
+pub const TICK_PERIOD: Duration = Duration::from_millis(10);
+
+/// Options of a run beyond the parameters: outputs of the edge.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// Record every frame received (that signing admitted) and sent to this tlog
+    /// ([`crate::tlog`]), stamped with the wall clock's UNIX µs at the edge.
+    pub tlog: Option<std::path::PathBuf>,
 }
 
 /// Run the companion until `shutdown` completes.
@@ -239,12 +267,31 @@ pub async fn run_companion(
     live: Option<Arc<Live>>,
     shutdown: impl Future<Output = ()>,
 ) -> Result<RunSummary, super::RunError> {
+    let opts = RunOptions::default();
+    run_companion_with(addr, airframe, cfg, mode, live, &opts, shutdown).await
+}
+
+/// [`run_companion`] with the edge's [`RunOptions`] (a tlog).
+pub async fn run_companion_with(
+    addr: &Address,
+    airframe: Airframe,
+    cfg: &Config,
+    mode: OutputMode,
+    live: Option<Arc<Live>>,
+    opts: &RunOptions,
+    shutdown: impl Future<Output = ()>,
+) -> Result<RunSummary, super::RunError> {
     // The key first: a bad key file is a start-up error, before any socket is opened.
     let signing = SigningOptions::from_params(&cfg.companion)?;
     let comp = Companion::new(airframe, cfg, mode)?;
     let link = super::open_link(addr).await?;
+    let tlog = match &opts.tlog {
+        Some(p) => Some(crate::tlog::TlogWriter::create(p)?),
+        None => None,
+    };
     let mut e = Edge::new(link, comp, signing);
-    let mut tick = tokio::time::interval(Duration::from_millis(10));
+    e.sender.set_tlog(tlog);
+    let mut tick = tokio::time::interval(TICK_PERIOD);
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     let poll_window = std::time::Duration::from_secs_f64(cfg.companion.poll_window_us * 1e-6);
     #[cfg(unix)]

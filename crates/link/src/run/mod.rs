@@ -31,7 +31,8 @@ mod signing;
 mod sitl_loop;
 
 pub use companion_loop::{
-    run_companion, ArrivalPredictor, LOW_QUEUE_CAP, MAX_POLL_PERIOD, RECV_ERROR_PAUSE,
+    deliver, run_companion, run_companion_with, ArrivalPredictor, RunOptions, LOW_QUEUE_CAP,
+    MAX_POLL_PERIOD, RECV_ERROR_PAUSE, TICK_PERIOD,
 };
 pub use sender::{Sender, PACK_BYTES};
 pub use signing::{wall_timestamp, EdgeSigning, SigningOptions, SigningSummary};
@@ -56,6 +57,8 @@ pub enum RunError {
     Companion(#[from] super::companion::CompanionError),
     #[error("MAVLink signing key")]
     SigningKey(#[from] super::signing::KeyError),
+    #[error(transparent)]
+    Tlog(#[from] super::tlog::TlogError),
 }
 
 /// Open the loop's link, or say which address could not be opened.
@@ -106,6 +109,10 @@ pub struct RunSummary {
     pub reports_dropped: u64,
     /// MAVLink 2 signing: frames signed, incoming verdicts and refusals (None: no key).
     pub signing: Option<SigningSummary>,
+    /// The tlog written (`--tlog`): records, bytes, write errors (None: none asked for).
+    pub tlog: Option<crate::tlog::TlogWriteStats>,
+    /// Supervisor transitions (autopilot sample time, from, to), from the event log.
+    pub transitions: Vec<crate::replay::TransitionRecord>,
     /// Fault declarations with the sample time at which each was made.
     pub detections: Vec<Detection>,
     #[serde(skip)]
@@ -149,6 +156,12 @@ impl RunSummary {
         }
         if let Some(s) = &self.signing {
             eprintln!("  {}", s.line());
+        }
+        if let Some(t) = &self.tlog {
+            eprintln!(
+                "  tlog {}: {} records, {} bytes, write errors {}",
+                t.path, t.records, t.bytes, t.write_errors
+            );
         }
         if self.reports_dropped > 0 {
             eprintln!(

@@ -8,10 +8,16 @@
 //! goes out, with the signing time the loop last gave ([`Sender::set_time`], 10 µs units
 //! since 2015; the signer keeps its timestamps strictly increasing whatever the clock does).
 //! A frame that cannot be signed is not sent (counted in `sign_errors`).
+//!
+//! Recording (`mavftc run --tlog`): with a [`TlogWriter`] ([`Sender::set_tlog`]) every frame
+//! handed to the link is appended to the tlog, stamped with the wall clock's UNIX µs, and the
+//! loop logs the frames it received through [`Sender::log_frame`] (one writer for both
+//! directions, in the order they happened).
 
 use crate::dialect::MavMessage;
 use crate::frame::encode;
 use crate::signing::Signer;
+use crate::tlog::{unix_time_us, TlogWriteStats, TlogWriter};
 use crate::transport::Link;
 use mavlink_core::MavHeader;
 
@@ -30,6 +36,8 @@ pub struct Sender {
     pub signed: u64,
     /// Frames that could not be signed (not sent).
     pub sign_errors: u64,
+    /// Every frame in and out, when recording.
+    tlog: Option<TlogWriter>,
 }
 
 impl Default for Sender {
@@ -44,6 +52,7 @@ impl Default for Sender {
             now: 0,
             signed: 0,
             sign_errors: 0,
+            tlog: None,
         }
     }
 }
@@ -71,6 +80,35 @@ impl Sender {
     /// The signer, if frames are signed (to raise its time to a verified incoming frame's).
     pub fn signer_mut(&mut self) -> Option<&mut Signer> {
         self.signer.as_mut()
+    }
+
+    /// Record every frame from now on to `tlog` (None: stop recording).
+    pub fn set_tlog(&mut self, tlog: Option<TlogWriter>) {
+        self.tlog = tlog;
+    }
+
+    /// The wall clock's UNIX µs for this event when recording (else 0, the clock not read).
+    pub fn tlog_time_us(&self) -> u64 {
+        if self.tlog.is_some() {
+            unix_time_us()
+        } else {
+            0
+        }
+    }
+
+    /// Append one frame (received or sent) to the tlog, if recording; an error is counted by
+    /// the writer, never fatal.
+    pub fn log_frame(&mut self, unix_us: u64, frame: &[u8]) {
+        if let Some(w) = self.tlog.as_mut() {
+            let _ = w.write_record(unix_us, frame);
+        }
+    }
+
+    /// Flush the tlog and say what it holds (None when not recording).
+    pub fn finish_tlog(&mut self) -> Option<TlogWriteStats> {
+        let w = self.tlog.as_mut()?;
+        let _ = w.flush();
+        Some(w.stats().clone())
     }
 
     /// The signing time of the frames sent from now on (10 µs units since 2015).
@@ -118,6 +156,9 @@ impl Sender {
         if !self.sign_tail(true) {
             return;
         }
+        if let Some(w) = self.tlog.as_mut() {
+            let _ = w.write_record(unix_time_us(), &self.buf);
+        }
         match link.send(&self.buf).await {
             Ok(()) => self.sent += 1,
             Err(e) => {
@@ -157,6 +198,9 @@ impl Sender {
             self.seq = self.seq.wrapping_add(1);
             if !self.sign_tail(false) {
                 continue;
+            }
+            if let Some(w) = self.tlog.as_mut() {
+                let _ = w.write_record(unix_time_us(), &self.frame);
             }
             if !self.buf.is_empty() && self.buf.len() + self.frame.len() > PACK_BYTES {
                 self.send_buf(link, frames).await;
