@@ -2,12 +2,14 @@
 //! reproduction's in [`reproduce`]) and calls into the library; nothing numerical happens in
 //! the CLI.
 
+mod replay;
 mod reproduce;
 
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 use mavftc::config::Config;
 use mavftc::sitl::Airframe;
+pub use replay::ReplayArgs;
 use reproduce::reproduce;
 pub use reproduce::ReproduceArgs;
 use std::path::PathBuf;
@@ -54,6 +56,8 @@ pub enum Command {
     Run(RunArgs),
     /// Run the built-in SITL autopilot (seed-000 airframe) on a MAVLink port.
     Sitl(SitlArgs),
+    /// Run the companion over a recorded telemetry log (tlog), as fast as it goes.
+    Replay(ReplayArgs),
     /// SITL + companion over loopback UDP with the default scenario, and a report.
     Demo(DemoArgs),
     /// Score every diagnosis method on a scenario suite (the arena).
@@ -128,6 +132,9 @@ pub struct RunArgs {
     /// Write the run summary as JSON to this file at exit.
     #[arg(long)]
     pub summary_json: Option<PathBuf>,
+    /// Record every frame received and sent to this telemetry log (tlog, as MAVProxy writes).
+    #[arg(long, value_name = "FILE")]
+    pub tlog: Option<PathBuf>,
     #[command(flatten)]
     pub common: Common,
 }
@@ -197,6 +204,7 @@ pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Run(a) => run_companion(a),
         Command::Sitl(a) => run_sitl(a),
+        Command::Replay(a) => replay::replay(a),
         Command::Demo(a) => demo(a),
         Command::Bench { bench, common } => {
             let (airframe, config) = common.load()?;
@@ -279,12 +287,14 @@ fn run_companion(a: RunArgs) -> Result<()> {
     check_duration(a.duration)?;
     let (af, cfg) = a.common.load()?;
     let rt = runtime()?;
-    let summary = rt.block_on(mavftc::link::run::run_companion(
+    let opts = mavftc::link::run::RunOptions { tlog: a.tlog };
+    let summary = rt.block_on(mavftc::link::run::run_companion_with(
         &addr,
         af,
         &cfg,
         a.mode,
         None,
+        &opts,
         ctrl_c_or(a.duration),
     ))?;
     summary.print();

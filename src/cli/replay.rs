@@ -1,0 +1,140 @@
+//! `mavftc replay FILE.tlog`: the companion's code over a recorded log
+//! ([`mavftc::link::replay`]), with the same airframe / parameter loading as `mavftc run`
+//! ([`super::Common`]).
+//!
+//! Output: human lines (transitions, detections with settled blame, summary, the replay speed
+//! = log seconds / wall seconds, the only wall-clock reading, made here) or, with `--json`,
+//! the [`ReplayReport`](mavftc::link::replay::ReplayReport) on stdout (the speed then on
+//! stderr). With `--out DIR`: `trace.csv` (one row per sample: residual norm, threshold, f̂ in
+//! rad/s², state), `report.json` and `residual.svg` (residual vs threshold, f̂ per axis), drawn
+//! by the arena's plot helper (the link crate cannot depend on the arena).
+
+use super::Common;
+use anyhow::{Context, Result};
+use mavftc::link::replay::{replay_file, write_trace_csv, Replay, ReplayOptions};
+use mavftc::plot::{series, write_svg, Panel};
+use mavftc::sitl::Airframe;
+use std::path::{Path, PathBuf};
+
+#[derive(clap::Args, Debug)]
+pub struct ReplayArgs {
+    /// The telemetry log (MAVProxy / pymavlink / `mavftc run --tlog`).
+    pub file: PathBuf,
+    /// The companion's output mode during the replay (its outputs are counted, never sent).
+    #[arg(long, value_enum, default_value = "monitor")]
+    pub mode: mavftc::link::companion::OutputMode,
+    /// Print the report as one JSON object on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// Write trace.csv, report.json and residual.svg to this folder.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub common: Common,
+}
+
+/// Seam for the vehicle's own channel map: the parameter download found in the log, or a
+/// later `--params FILE` (ArduPilot `NAME VALUE`), will turn `SERVOn_*` into the airframe's
+/// surface map here (issue 11 items 3 and 7; built elsewhere). Today: the airframe as loaded.
+fn airframe_from_vehicle_params(airframe: Airframe) -> Airframe {
+    airframe
+}
+
+pub fn replay(a: ReplayArgs) -> Result<()> {
+    let (af, cfg) = a.common.load()?;
+    let af = airframe_from_vehicle_params(af);
+    let opts = ReplayOptions {
+        mode: a.mode,
+        ..ReplayOptions::default()
+    };
+    let wall = std::time::Instant::now();
+    let r = replay_file(&a.file, af, &cfg, &opts)
+        .with_context(|| format!("replaying {}", a.file.display()))?;
+    let wall_s = wall.elapsed().as_secs_f64();
+    let speed = r.report.log_duration_s / wall_s.max(1e-9);
+    let speed_line = format!(
+        "replay speed: {:.1} s of log in {:.3} s wall = {:.0}× real time",
+        r.report.log_duration_s, wall_s, speed
+    );
+    if let Some(dir) = &a.out {
+        write_outputs(dir, &r)?;
+    }
+    if a.json {
+        println!("{}", serde_json::to_string(&r.report)?);
+        eprintln!("{speed_line}");
+    } else {
+        print_human(&r);
+        println!("{speed_line}");
+    }
+    Ok(())
+}
+
+fn print_human(r: &Replay) {
+    let p = &r.report;
+    println!("mavftc replay:");
+    if let Some(t) = &p.tlog {
+        println!("  {}", t.line());
+    }
+    println!(
+        "  autopilot: {}",
+        p.autopilot.as_deref().unwrap_or("none found")
+    );
+    for t in &p.transitions {
+        println!(
+            "  transition at sample t = {:.3} s: {} -> {} ({})",
+            t.sample_t_s, t.from, t.to, t.text
+        );
+    }
+    for d in &p.detections {
+        println!(
+            "  fault declared at sample t = {:.3} s: {} (magnitude {}); settled blame: {}",
+            d.sample_t_s,
+            d.blamed,
+            d.magnitude.map(|m| format!("{m:.3}")).unwrap_or("-".into()),
+            d.settled_blame.as_deref().unwrap_or("none")
+        );
+    }
+    let c = &p.counters;
+    println!(
+        "  messages in {} (own skipped {}), out (collected) {}; gyro samples {} (gap resets {}, stale servo {}, stale attitude {}); faults declared {}; STATUSTEXT {}",
+        p.messages_in, p.own_frames_skipped, p.messages_out, c.gyro_samples, c.gap_resets, c.stale_servo, c.stale_attitude, c.faults_declared, c.statustext_sent
+    );
+    println!("  final supervisor state: {}", p.final_state);
+}
+
+fn write_outputs(dir: &Path, r: &Replay) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let csv = dir.join("trace.csv");
+    let f = std::fs::File::create(&csv).with_context(|| format!("writing {}", csv.display()))?;
+    write_trace_csv(std::io::BufWriter::new(f), &r.trace)
+        .with_context(|| format!("writing {}", csv.display()))?;
+    let json = dir.join("report.json");
+    std::fs::write(&json, serde_json::to_string_pretty(&r.report)?)
+        .with_context(|| format!("writing {}", json.display()))?;
+    let rows = &r.trace;
+    let n = 4000;
+    let mut panels = vec![Panel::new(
+        "residual norm vs threshold",
+        "rad/s",
+        vec![
+            series("residual", rows, n, |t| (t.sample_t_s, t.residual_norm)),
+            series("threshold", rows, n, |t| (t.sample_t_s, t.threshold)),
+        ],
+    )];
+    for (i, name) in ["f̂ p", "f̂ q", "f̂ r"].into_iter().enumerate() {
+        panels.push(Panel::new(
+            name,
+            "rad/s²",
+            vec![series(name, rows, n, move |t| (t.sample_t_s, t.f_hat[i]))],
+        ));
+    }
+    panels.push(Panel::new(
+        "supervisor state (0 NOMINAL … 4 DEGRADED)",
+        "-",
+        vec![series("state", rows, n, |t| (t.sample_t_s, t.state as f64))],
+    ));
+    let svg = dir.join("residual.svg");
+    write_svg(&svg, "sample time (s, autopilot clock)", &panels)
+        .with_context(|| format!("writing {}", svg.display()))?;
+    Ok(())
+}
