@@ -7,8 +7,9 @@
 2. A tlog written by `mavftc run --tlog` (built-in SITL) reads in pymavlink with our dialect:
    no bad data, the SITL's telemetry and the companion's own messages are there, the count
    equals mavftc's own reader's.
-3. A tlog written by pymavlink's `setup_logfile` (a GCS on the SITL's port) replays in mavftc
-   clean, with pymavlink's count of messages.
+3. A tlog written by pymavlink's `setup_logfile` (a GCS on the SITL's TCP port: pymavlink's
+   UDP receive path never writes its logfile, its stream path does) replays in mavftc clean,
+   with pymavlink's count of messages.
 """
 
 import json
@@ -103,11 +104,19 @@ def test_pymavlink_reads_a_tlog_written_by_mavftc_run(dialect_dir, free_port, pr
 
 
 def test_mavftc_replays_a_tlog_written_by_pymavlink(dialect_dir, free_port, procs, mavftc_bin, tmp_path):
-    port = free_port()
+    port = free_port()  # free for UDP; TCP on the same number is all but always free too
     tlog = tmp_path / "gcs.tlog"
-    procs.start("sitl", [mavftc_bin, "sitl", "--listen", f"udpin:127.0.0.1:{port}",
+    procs.start("sitl", [mavftc_bin, "sitl", "--listen", f"tcpin:127.0.0.1:{port}",
                          "--seed", 7, "--duration", 30])
-    conn = connect(f"udpout:127.0.0.1:{port}", "mavftc", 255, 190)
+    deadline = time.monotonic() + 10
+    while True:
+        try:
+            conn = connect(f"tcp:127.0.0.1:{port}", "mavftc", 255, 190)
+            break
+        except OSError:
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(0.2)
     conn.setup_logfile(str(tlog))
     end = time.monotonic() + 4.0
     n = 0
