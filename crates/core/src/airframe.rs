@@ -158,6 +158,10 @@ pub struct Surface {
     /// First-order lag time constant (s) of the real actuator; 0 = none.
     pub lag_s: f64,
     pub servo: ServoCalibration,
+    /// Role of the surface for the autopilot's channel map (`crate::channel_map`): one of
+    /// [`crate::channel_map::ROLE_NAMES`]; absent = read from the name (`aileron_left`, …).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub function: Option<String>,
 }
 
 /// A whole airframe file.
@@ -261,6 +265,12 @@ impl Airframe {
                 return Err(check.bad(&k("name"), "duplicate surface name"));
             }
             check.surface(s, &k)?;
+            if let Some(f) = &s.function {
+                if crate::channel_map::SurfaceRole::parse(f).is_none() {
+                    let why = format!("unknown role `{f}`: {}", crate::channel_map::ROLE_NAMES);
+                    return Err(check.bad(&k("function"), &why));
+                }
+            }
             let c = &s.servo;
             if channels[c.channel as usize] {
                 return Err(check.bad(&k("servo.channel"), "channel used by another surface"));

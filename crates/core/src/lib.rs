@@ -17,6 +17,7 @@ pub mod actuator;
 pub mod airframe;
 pub mod allocate;
 pub mod build;
+pub mod channel_map;
 pub mod control;
 pub mod diagnose;
 pub mod estimate;
