@@ -124,6 +124,10 @@ mavftc_core::param_set! {
             "with a signing key: refuse unsigned frames (counted), except those the specification allows unsigned (RADIO_STATUS); needs signing_key_file";
         signing_link_id: u8 = 0, "-", [0, 255],
             "the link id written into the signature of every frame we send";
+        channel_map: crate::companion::params::ChannelMapSource = crate::companion::params::ChannelMapSource::Autopilot, "-", [0, 1],
+            "surface → output channel map: \"autopilot\" (read from its SERVOn_* / PWM_MAIN_* parameters on pinning; servo outputs unused until known; the airframe's servo entries if it does not answer within param_timeout_s) or \"airframe\" (the airframe's servo entries; never asks)";
+        param_timeout_s: f64 = 5.0, "s", [0.5, 120],
+            "channel_map = \"autopilot\": no parameter answer within this long of the first request falls back to the airframe's servo entries (said once)";
     }
 }
 

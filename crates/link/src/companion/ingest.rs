@@ -224,6 +224,15 @@ impl Ingest {
         }
     }
 
+    /// Map servo outputs with these calibrations (airframe order) from now on; the latest
+    /// outputs, mapped with the old ones, are dropped.
+    pub fn set_servo_calibrations(&mut self, cal: &[mavftc_sitl::airframe::ServoCalibration]) {
+        for (s, c) in self.airframe.surfaces.iter_mut().zip(cal) {
+            s.servo = *c;
+        }
+        self.servo = None;
+    }
+
     /// Count a value refused by the mapping.
     pub fn on_rejected(&mut self) {
         self.counters.rejected_values += 1;

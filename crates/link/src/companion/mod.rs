@@ -74,6 +74,7 @@ pub mod diagnoser;
 pub mod estimator;
 pub mod ingest;
 pub mod output;
+pub mod params;
 pub mod reference;
 pub mod reports;
 pub mod supervisor;
@@ -83,6 +84,7 @@ use diagnoser::{DiagnoserIn, DiagnoserStage};
 use estimator::{EstimatorIn, SurfaceEstimator};
 use ingest::{Admitted, GyroIn, Ingest, Observed};
 use output::{Output, OutputIn};
+use params::{MapOutcome, ParamsStage};
 use reference::{ReferenceIn, ReferenceStage};
 use reports::{ReportIn, Reports, Snapshot};
 use supervisor::{SupervisorIn, SupervisorStage};
@@ -177,6 +179,8 @@ pub struct Companion {
     law: RateLaw,
     output: Output,
     reports: Reports,
+    /// The vehicle's channel map (servo outputs are used only once it is known).
+    params: ParamsStage,
     /// The latest results of the stages, for the periodic reports.
     latest: Snapshot,
 }
@@ -192,6 +196,11 @@ impl Companion {
             reference: ReferenceStage::new(&cfg.companion, mode),
             law: RateLaw::new(cfg, mode)?,
             output: Output::new(&cfg.companion, mode),
+            params: ParamsStage::new(
+                &airframe,
+                cfg.companion.channel_map,
+                cfg.companion.param_timeout_s,
+            ),
             reports: Reports::new(airframe, &cfg.companion),
             latest: Snapshot::default(),
         })
@@ -199,6 +208,11 @@ impl Companion {
 
     pub fn autopilot(&self) -> Option<(u8, u8, AutopilotKind)> {
         self.ingest.autopilot()
+    }
+
+    /// The surface → channel map in force (None until known, or after a refusal).
+    pub fn channel_map(&self) -> Option<&mavftc_core::channel_map::ChannelMap> {
+        self.params.map()
     }
 
     pub fn supervisor_state(&self) -> SupervisorState {
@@ -266,6 +280,17 @@ impl Companion {
         out: &mut Vec<MavMessage>,
     ) {
         self.reports.start(now_s);
+        if let Inbound::ParamValue {
+            name,
+            value,
+            param_type,
+            ..
+        } = msg
+        {
+            if self.params.asking() == Some((sys, comp)) {
+                self.params.on_value(name, *value, *param_type);
+            }
+        }
         match self.ingest.observe(now_s, sys, comp, msg) {
             Observed::Nothing => {}
             Observed::Notice(severity, text) => self.say(now_s, severity, text, out),
@@ -296,6 +321,9 @@ impl Companion {
         self.reports.start(now_s);
         self.reports.heartbeat(now_s, out);
         self.ingest.request_streams(now_s, out);
+        if let Some(outcome) = self.params.tick(now_s, self.ingest.autopilot(), out) {
+            self.on_channel_map(now_s, outcome, out);
+        }
         if let Some((severity, text)) = self.ingest.check_stale(now_s, self.mode) {
             self.say(now_s, severity, text, out);
         }
@@ -311,6 +339,18 @@ impl Companion {
         let sample_t_s = self.ingest.last_sample_us().map(|t| t as f64 * 1e-6);
         self.reports.text(now_s, sample_t_s, severity, text);
         self.reports.drain_into(out);
+    }
+
+    /// The channel map settled: use it, report it (log, stderr, STATUSTEXT pieces).
+    fn on_channel_map(&mut self, now_s: f64, outcome: MapOutcome, out: &mut Vec<MavMessage>) {
+        if let MapOutcome::FromAutopilot(m) | MapOutcome::Fallback(m) = &outcome {
+            self.ingest.set_servo_calibrations(&m.calibrations());
+            tracing::info!("channel map:\n{}", m.report().trim_end());
+        }
+        let (severity, text) = params::describe(&outcome);
+        for piece in params::chunks(&text) {
+            self.say(now_s, severity, piece, out);
+        }
     }
 
     fn reset_estimators(&mut self) {
@@ -351,7 +391,7 @@ impl Companion {
         self.latest.y = g.rates_rad_s;
         self.latest.t_us = g.time_us;
         let aligned = self.ingest.aligned(g.time_us);
-        if let Some(u_cmd) = aligned.servo {
+        if let Some(u_cmd) = aligned.servo.filter(|_| self.params.map().is_some()) {
             self.monitor(g.rates_rad_s, u_cmd, aligned, t, out);
         }
         self.command(g.rates_rad_s, t, out);

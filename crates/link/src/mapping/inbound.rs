@@ -100,6 +100,15 @@ pub enum Inbound {
         flags: u32,
     },
     Other(u32),
+    /// PARAM_VALUE: `value` as it travelled (an integer parameter may be bit-copied into the
+    /// float, see `mavftc_core::channel_map::decode_param_value`), `param_type` MAV_PARAM_TYPE.
+    ParamValue {
+        name: String,
+        value: f32,
+        param_type: u8,
+        index: u16,
+        count: u16,
+    },
 }
 
 /// Why an inbound message was refused.
@@ -190,6 +199,13 @@ pub fn decode(msg: &MavMessage) -> Result<Inbound, Reject> {
 fn parameters_and_text(msg: &MavMessage) -> Result<Inbound, Reject> {
     Ok(match msg {
         MavMessage::PARAM_REQUEST_LIST(_) => Inbound::ParamRequestList,
+        MavMessage::PARAM_VALUE(m) => Inbound::ParamValue {
+            name: text(&m.param_id),
+            value: m.param_value,
+            param_type: m.param_type as u8,
+            index: m.param_index,
+            count: m.param_count,
+        },
         MavMessage::PARAM_REQUEST_READ(m) => Inbound::ParamRequestRead {
             id: text(&m.param_id),
             index: m.param_index,

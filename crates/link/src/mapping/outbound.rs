@@ -1,5 +1,5 @@
 //! Outbound MAVLink the companion and the SITL both send: heartbeats, STATUSTEXT,
-//! NAMED_VALUE_FLOAT, SET_ATTITUDE_TARGET, COMMAND_LONG and COMMAND_ACK.
+//! NAMED_VALUE_FLOAT, SET_ATTITUDE_TARGET, COMMAND_LONG, COMMAND_ACK and PARAM_REQUEST_READ.
 //!
 //! Inputs: times in ms since boot, rates in rad/s (body FRD), attitude quaternions w, x, y, z
 //! (body → NED), `(system, component)` targets, MAV_CMD and MAV_RESULT codes. A command code
@@ -129,4 +129,14 @@ pub fn command_ack(command: u32, result: u8, target: (u8, u8)) -> Option<MavMess
         target_system: target.0,
         target_component: target.1,
     }))
+}
+
+/// PARAM_REQUEST_READ of parameter `name` (by name: index −1; name cut to 16 bytes).
+pub fn param_request_read(target: (u8, u8), name: &str) -> MavMessage {
+    MavMessage::PARAM_REQUEST_READ(d::PARAM_REQUEST_READ_DATA {
+        param_index: -1,
+        target_system: target.0,
+        target_component: target.1,
+        param_id: super::cut(name, 16).into(),
+    })
 }

@@ -44,7 +44,7 @@ const TRACE_PREALLOC_ROWS: usize = 1 << 16;
 pub struct SitlAutopilot {
     ap: Autopilot,
     streams: Vec<Stream>,
-    params: Vec<(&'static str, f32)>,
+    params: Vec<(String, f32)>,
     /// Tracking error of the rate loop's reference (the scripted profile) after t = 2 s.
     pub track: TrackStats,
     pub lockstep_waiting: bool,
@@ -65,7 +65,7 @@ pub struct SitlAutopilot {
 impl SitlAutopilot {
     pub fn new(af: Airframe, opts: SitlOptions) -> Self {
         let streams = streams::default_streams(opts.stream_rate_hz);
-        let params = params::table(&opts);
+        let params = params::table(&af, &opts);
         let trace_rows = opts.trace_rows;
         Self {
             ap: Autopilot::new(af, opts),
