@@ -72,6 +72,8 @@ pub struct FakeAutopilot {
     seq: u8,
     parser: FrameParser,
     pub heard: Heard,
+    /// Answer the companion's parameter requests (PARAM_VALUE back, as sys 1 comp 1).
+    pub answer_params: bool,
 }
 
 impl FakeAutopilot {
@@ -86,6 +88,7 @@ impl FakeAutopilot {
             seq: 0,
             parser: FrameParser::new(),
             heard: Heard::default(),
+            answer_params: true,
         }
     }
 
@@ -133,6 +136,10 @@ impl FakeAutopilot {
                 if let Ok(inb) = mapping::decode(&m) {
                     let mut out = Vec::new();
                     self.ap.on_message(&inb, &mut out);
+                    out.retain(|m| self.answer_params && matches!(m, MavMessage::PARAM_VALUE(_)));
+                    if !out.is_empty() {
+                        self.send(1, 1, &out);
+                    }
                 }
             }
         }
