@@ -606,7 +606,8 @@ mod tests {
 
     #[test]
     fn stale_servo_outputs_hold_the_estimator_and_stale_attitude_the_diagnosis() {
-        let mut c = comp(OutputMode::Monitor, &[]);
+        // The airframe's channel map: no autopilot answers parameters here.
+        let mut c = comp(OutputMode::Monitor, &["companion.channel_map=\"airframe\""]);
         let mut out = Vec::new();
         heartbeat(&mut c, 0.0, 1, 1, &mut out);
         servo(&mut c, 0.0, (1, 1), 1_000, 1900);
