@@ -224,6 +224,15 @@ impl Ingest {
         }
     }
 
+    /// Map servo outputs with these calibrations (airframe order) from now on; the latest
+    /// outputs, mapped with the old ones, are dropped.
+    pub fn set_servo_calibrations(&mut self, cal: &[mavftc_sitl::airframe::ServoCalibration]) {
+        for (s, c) in self.airframe.surfaces.iter_mut().zip(cal) {
+            s.servo = *c;
+        }
+        self.servo = None;
+    }
+
     /// Count a value refused by the mapping.
     pub fn on_rejected(&mut self) {
         self.counters.rejected_values += 1;
@@ -597,7 +606,8 @@ mod tests {
 
     #[test]
     fn stale_servo_outputs_hold_the_estimator_and_stale_attitude_the_diagnosis() {
-        let mut c = comp(OutputMode::Monitor, &[]);
+        // The airframe's channel map: no autopilot answers parameters here.
+        let mut c = comp(OutputMode::Monitor, &["companion.channel_map=\"airframe\""]);
         let mut out = Vec::new();
         heartbeat(&mut c, 0.0, 1, 1, &mut out);
         servo(&mut c, 0.0, (1, 1), 1_000, 1900);
