@@ -40,6 +40,7 @@
 -->
 <mavlink>
   <include>common.xml</include>
+  <include>ardupilot_subset.xml</include>
   <version>3</version>
   <dialect>0</dialect>
   <enums>

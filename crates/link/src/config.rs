@@ -90,6 +90,12 @@ mavftc_core::param_set! {
             "adaptation gain γ of the rate-loop observer (f̂_cl); small, because a fast f̂_cl closes an algebraic loop through the unmodelled inner-loop lag";
         warmup_s: f64 = 1.0, "s", [0, 60],
             "after start or an estimator reset, diagnosis waits this long for the observers to converge";
+        min_airspeed_m_s: f64 = 8.0, "m/s", [0, 100],
+            "flight-phase gate: the detector judges only at a VFR_HUD airspeed of at least this (and never without VFR_HUD); 0 = no airspeed check. 8 m/s is below the stall speed of small fixed wings (10-15 m/s) and above a taxi or a carried aircraft";
+        phase_settle_s: f64 = 5.0, "s", [0, 120],
+            "flight-phase gate: once armed, in the air, above min_airspeed_m_s and with a healthy EKF, the detector waits this long (autopilot time) before judging: the take-off transient is over and the estimators, restarted then, have converged; not waited when the companion starts with the vehicle already flying";
+        phase_stale_s: f64 = 3.0, "s", [0.1, 60],
+            "flight-phase gate: a HEARTBEAT, VFR_HUD, EKF_STATUS_REPORT or EXTENDED_SYS_STATE older than this (autopilot time, by the gyro stream) closes the gate; 3 periods of the autopilots' default 1 Hz streams";
         rate_loop_tau_s: f64 = 0.1, "s", [0.005, 5],
             "time constant τ of the autopilot's closed rate loop model ẋ = (x_sp − x)/τ + f";
         max_rate_rad_s: f64 = 3.0, "rad/s", [0.1, 20],

@@ -11,6 +11,11 @@
 //! longer than `companion.gap_reset_s` restarts the diagnoser and its warm-up, as a gap does.
 //! The warm-up end saturates at `u64::MAX` µs (a wire timestamp near the top never wraps).
 //!
+//! The flight-phase gate ([`super::phase`]) holds the stage too (`judge` false): no step, the
+//! diagnosis in force kept; the composition clears it ([`DiagnoserStage::clear`]) when the gate
+//! closes and restarts the stage ([`DiagnoserStage::reset`]) when its conditions come true, so
+//! judging starts `warmup_s` after the gate opens, from a fresh state.
+//!
 //! Which diagnoser runs is `companion.diagnoser`, built by `mavftc_core::build::diagnoser`
 //! on the airframe's control model and surface limits (as the arena builds it). The companion
 //! reads only the [`Diagnoser`] trait and its [`Diagnosis`].
@@ -36,6 +41,8 @@ pub struct DiagnoserIn {
     pub attitude: Option<Vec3>,
     /// The attitude is too old to use: hold the diagnosis.
     pub attitude_stale: bool,
+    /// The flight-phase gate is open: false holds the diagnosis.
+    pub judge: bool,
 }
 
 /// The diagnoser stage.
@@ -78,6 +85,12 @@ impl DiagnoserStage {
         self.last_us = None;
         self.diagnoser.reset();
     }
+
+    /// Reset and drop the diagnosis in force (back to the default: nothing detected).
+    pub fn clear(&mut self) {
+        self.reset();
+        self.diag = Diagnosis::default();
+    }
 }
 
 impl Stage for DiagnoserStage {
@@ -85,7 +98,7 @@ impl Stage for DiagnoserStage {
     type Out = Diagnosis;
 
     fn step(&mut self, input: &DiagnoserIn, t: Time) -> Diagnosis {
-        if input.attitude_stale {
+        if input.attitude_stale || !input.judge {
             return self.diag;
         }
         let mut dt_s = own_dt_s(self.last_us, t);

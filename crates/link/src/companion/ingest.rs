@@ -26,7 +26,11 @@
 //!   for each stream until ACKed, 3 tries ([`streams`]); an ACK (which does not name the
 //!   message) from that sender settles the oldest unsettled request;
 //! - no admitted gyro sample for `stale_timeout_s` (local time) makes the link stale until the
-//!   next one.
+//!   next one;
+//! - the flight-phase, air-data and reference messages (HEARTBEAT armed flag, VFR_HUD,
+//!   EXTENDED_SYS_STATE, EKF_STATUS_REPORT, SCALED_PRESSURE, PID_TUNING, NAV_CONTROLLER_OUTPUT,
+//!   GLOBAL_POSITION_INT) and the gyro sample's accelerometer go to [`air::FlightData`]; only
+//!   the pinned autopilot's are handed on ([`Ingest::phase_in`], [`Ingest::air_data`], ...).
 
 use super::{Counters, OutputMode, Stage, Time};
 use crate::config::CompanionParams;
@@ -34,8 +38,12 @@ use crate::dialect::MavMessage;
 use crate::mapping::{ids, AutopilotKind, GyroSource, Inbound};
 use mavftc_sitl::{Airframe, SurfaceVec, Vec3};
 
+pub mod air;
+mod align;
 pub mod pin;
 pub mod streams;
+use air::FlightData;
+use align::age_us;
 use pin::{Pin, Sender, Source};
 use streams::Streams;
 
@@ -45,6 +53,8 @@ pub struct GyroIn {
     pub time_us: u64,
     pub rates_rad_s: Vec3,
     pub source: GyroSource,
+    /// Specific force (m/s², body FRD) from the same message, if any.
+    pub accel_m_s2: Option<Vec3>,
     /// Sender (system, component).
     pub from: (u8, u8),
 }
@@ -107,6 +117,7 @@ pub struct Ingest {
     servo: Option<Tagged<SurfaceVec>>,
     attitude: Option<Tagged<Vec3>>,
     autopilot_target: Option<Tagged<Vec3>>,
+    flight: FlightData,
 }
 
 impl Ingest {
@@ -130,6 +141,7 @@ impl Ingest {
             servo: None,
             attitude: None,
             autopilot_target: None,
+            flight: FlightData::default(),
         }
     }
 
@@ -238,6 +250,7 @@ impl Ingest {
                 is_vehicle: true,
                 ..
             } => {
+                self.flight.observe(from, msg);
                 let src = Source {
                     sys,
                     comp,
@@ -251,11 +264,13 @@ impl Ingest {
                 time_us,
                 rates_rad_s,
                 source,
+                accel_m_s2,
             } => {
                 return Observed::Gyro(GyroIn {
                     time_us: *time_us,
                     rates_rad_s: *rates_rad_s,
                     source: *source,
+                    accel_m_s2: *accel_m_s2,
                     from,
                 })
             }
@@ -291,9 +306,26 @@ impl Ingest {
             {
                 self.on_interval_ack(*result)
             }
-            _ => {}
+            other => self.on_flight_data(sys, comp, now_s, other),
         }
         Observed::Nothing
+    }
+
+    /// The flight-phase, air-data and reference messages, kept if the sender may be kept.
+    fn on_flight_data(&mut self, sys: u8, comp: u8, now_s: f64, msg: &Inbound) {
+        let flight = matches!(
+            msg,
+            Inbound::VfrHud { .. }
+                | Inbound::ExtendedSysState { .. }
+                | Inbound::EkfStatus { .. }
+                | Inbound::PidTuning { .. }
+                | Inbound::NavController { .. }
+                | Inbound::Pressure { .. }
+                | Inbound::GlobalPosition { .. }
+        );
+        if flight && self.admit(sys, comp, now_s) {
+            self.flight.observe((sys, comp), msg);
+        }
     }
 
     /// Whether telemetry from (`sys`, `comp`) may be kept: anyone's before the pinning (it is
@@ -379,45 +411,6 @@ impl Ingest {
             ),
         ))
     }
-
-    /// Whether a sample from `source` at `now_s` yields to a better source seen within 1 s.
-    fn superseded(&mut self, source: GyroSource, now_s: f64) -> bool {
-        match self.best_source {
-            Some((best, seen)) if source > best && now_s - seen < 1.0 => {
-                self.counters.superseded_source += 1;
-                return true;
-            }
-            Some((best, _)) if source <= best => self.best_source = Some((source, now_s)),
-            _ => self.best_source = Some((source, now_s)),
-        }
-        false
-    }
-
-    /// (dt_s, reset) of a sample at `time_us` after the last admitted one; None to drop it.
-    fn align(&mut self, time_us: u64) -> Option<(f64, bool)> {
-        let Some(last) = self.last_gyro_us else {
-            return Some((0.0, false));
-        };
-        if time_us == last {
-            self.counters.duplicates += 1;
-            return None;
-        }
-        if time_us < last {
-            if last - time_us > 10_000_000 {
-                // Autopilot rebooted (its clock restarted): start again.
-                self.counters.gap_resets += 1;
-                return Some((0.0, true));
-            }
-            self.counters.out_of_order += 1;
-            return None;
-        }
-        let dt = (time_us - last) as f64 * 1e-6;
-        if dt > self.p.gap_reset_s {
-            self.counters.gap_resets += 1;
-            return Some((0.0, true));
-        }
-        Some((dt, false))
-    }
 }
 
 impl Stage for Ingest {
@@ -447,6 +440,7 @@ impl Stage for Ingest {
         self.last_gyro_us = Some(g.time_us);
         self.last_gyro_rx_s = Some(t.now_s);
         self.counters.gyro_samples += 1;
+        self.flight.on_sample(g.from, g.time_us, g.accel_m_s2);
         let recovered = self.stale && self.counters.telemetry_losses > 0;
         self.stale = false;
         Some(Admitted {
@@ -458,16 +452,6 @@ impl Stage for Ingest {
             reset,
             recovered,
         })
-    }
-}
-
-/// |`sample_us` − `value_us`| (µs); a value below 2³² µs is compared modulo 2³² (the 32-bit
-/// `time_usec` of SERVO_OUTPUT_RAW wraps every 71.6 min).
-fn age_us(sample_us: u64, value_us: u64) -> f64 {
-    if value_us <= u32::MAX as u64 {
-        ((sample_us as u32).wrapping_sub(value_us as u32) as i32 as f64).abs()
-    } else {
-        (sample_us as f64 - value_us as f64).abs()
     }
 }
 
@@ -489,6 +473,8 @@ mod tests {
             autopilot: AutopilotKind::Px4,
             is_vehicle: true,
             custom_mode: 0,
+            armed: true,
+            system_status: 4,
         };
         c.on_message(now, sys, comp, &hb, out);
     }
@@ -499,6 +485,7 @@ mod tests {
             time_us: t_us,
             rates_rad_s: Vec3::new(p, 0.0, 0.0),
             source: GyroSource::HighresImu,
+            accel_m_s2: None,
         };
         let mut out = Vec::new();
         c.on_message(now, from.0, from.1, &g, &mut out);

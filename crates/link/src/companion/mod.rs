@@ -34,6 +34,13 @@
 //!    reboot) asks for a reset of the estimators. The admitted sample carries its [`Time`]
 //!    (`dt` = 0 after a reset); servo outputs and attitude further than `max_sample_age_s`
 //!    from it are withheld (counted).
+//!    The sample then passes the flight-phase gate [`phase`] (`phase.rs`): armed, not on the
+//!    ground, above `min_airspeed_m_s`, EKF healthy, for `phase_settle_s`; when its conditions
+//!    come true the estimator and diagnoser restart, when it closes the diagnosis is cleared
+//!    and the supervisor goes back to NOMINAL; each opening and closing is said once by
+//!    STATUSTEXT ("FTC: detector armed" / "FTC: detector disarmed: <reason>"). While it is
+//!    closed the estimator keeps running (it restarts on the way back) and stages 3–5 are held:
+//!    no judgement, no declaration; FTC_STATUS then shows `residual_threshold` = +Inf.
 //! 2. [`estimator`] (`estimator.rs`), only with servo outputs of that age: the surface
 //!    deflections pass through the airframe's actuator model, then the configured fault
 //!    estimator (`companion.estimator`) on the airframe model gives f̂; without them it holds.
@@ -44,8 +51,8 @@
 //!    diagnosis and the authority shortfall seen beside the autopilot.
 //! 5. [`reports`] (`reports.rs`): STATUSTEXT for a supervisor transition, an event for a
 //!    change of the blamed element, a [`Detection`] for a fault declaration.
-//! 6. [`reference`] (`reference.rs`): the rate reference — the autopilot's own ATTITUDE_TARGET
-//!    in `monitor`, the scripted seed-000 profile or an attitude hold (started at engagement)
+//! 6. [`reference`] (`reference.rs`): the rate reference — the autopilot's own demand in
+//!    `monitor` (ATTITUDE_TARGET, else PID_TUNING, else NAV_CONTROLLER_OUTPUT, else the gyro), the scripted seed-000 profile or an attitude hold (started at engagement)
 //!    in `rates`/`attitude`.
 //! 7. [`control_law`] (`control_law.rs`): the rate-loop observer estimates `f_cl` of the
 //!    autopilot's closed inner loop `ẋ = (x_sp − x)/τ + f_cl`, seed 000's law (eq. 23/25) on
@@ -74,6 +81,7 @@ pub mod diagnoser;
 pub mod estimator;
 pub mod ingest;
 pub mod output;
+pub mod phase;
 pub mod reference;
 pub mod reports;
 pub mod supervisor;
@@ -81,9 +89,11 @@ pub mod supervisor;
 use control_law::{LawIn, RateLaw};
 use diagnoser::{DiagnoserIn, DiagnoserStage};
 use estimator::{EstimatorIn, SurfaceEstimator};
+use ingest::air::AirData;
 use ingest::{Admitted, GyroIn, Ingest, Observed};
 use output::{Output, OutputIn};
-use reference::{ReferenceIn, ReferenceStage};
+use phase::{Change, Closed, PhaseGate, PhaseOut};
+use reference::{MonitorSource, ReferenceIn, ReferenceStage, REFERENCE_MAX_AGE_S};
 use reports::{ReportIn, Reports, Snapshot};
 use supervisor::{SupervisorIn, SupervisorStage};
 
@@ -173,6 +183,7 @@ pub struct Companion {
     estimator: SurfaceEstimator,
     diagnoser: DiagnoserStage,
     supervisor: SupervisorStage,
+    phase: PhaseGate,
     reference: ReferenceStage,
     law: RateLaw,
     output: Output,
@@ -189,6 +200,7 @@ impl Companion {
             estimator: SurfaceEstimator::new(&airframe, cfg)?,
             diagnoser: DiagnoserStage::new(&airframe, cfg)?,
             supervisor: SupervisorStage::new(&airframe, &cfg.diagnosis),
+            phase: PhaseGate::new(&cfg.companion),
             reference: ReferenceStage::new(&cfg.companion, mode),
             law: RateLaw::new(cfg, mode)?,
             output: Output::new(&cfg.companion, mode),
@@ -212,6 +224,21 @@ impl Companion {
 
     pub fn mode(&self) -> OutputMode {
         self.mode
+    }
+
+    /// Whether the flight-phase gate lets the detector judge, and if not why.
+    pub fn phase(&self) -> (bool, Option<Closed>) {
+        (self.phase.open(), self.phase.reason())
+    }
+
+    /// Where the monitor-mode rate reference came from at the last sample.
+    pub fn reference_source(&self) -> MonitorSource {
+        self.reference.source()
+    }
+
+    /// The latest air data of the autopilot (airspeed, density, specific force; pure).
+    pub fn air_data(&self) -> AirData {
+        self.ingest.air_data()
     }
 
     /// Our (system, component) ids as they go on the wire.
@@ -348,6 +375,8 @@ impl Companion {
                 out,
             );
         }
+        let gate = self.phase.step(&self.ingest.phase_in(), t);
+        self.on_gate(now_s, gate, out);
         self.latest.y = g.rates_rad_s;
         self.latest.t_us = g.time_us;
         let aligned = self.ingest.aligned(g.time_us);
@@ -355,6 +384,28 @@ impl Companion {
             self.monitor(g.rates_rad_s, u_cmd, aligned, t, out);
         }
         self.command(g.rates_rad_s, t, out);
+    }
+
+    /// The flight-phase gate's restart and change (see the module doc).
+    fn on_gate(&mut self, now_s: f64, gate: PhaseOut, out: &mut Vec<MavMessage>) {
+        if gate.restart {
+            self.diagnoser.reset();
+            self.estimator.reset();
+        }
+        match gate.change {
+            None => {}
+            Some(c @ Change::Armed) => self.say(now_s, 5, c.text(), out),
+            Some(c @ Change::Disarmed(reason)) => {
+                self.diagnoser.clear();
+                self.supervisor.reset();
+                self.latest.diag = Default::default();
+                self.say(now_s, 5, c.text(), out);
+                if reason == Closed::NoAirspeed {
+                    let hint = "FTC: min_airspeed_m_s=0 to judge without VFR_HUD";
+                    self.say(now_s, 5, hint.into(), out);
+                }
+            }
+        }
     }
 
     /// Stages 2–5: estimator, diagnoser, supervisor, reports.
@@ -374,9 +425,13 @@ impl Companion {
             u,
             attitude: aligned.attitude,
             attitude_stale: aligned.attitude_stale,
+            judge: self.phase.open(),
         };
         let diag = self.diagnoser.step(&input, t);
         self.latest.diag = diag;
+        if !input.judge {
+            return;
+        }
         let transition = self.supervisor.step(
             &SupervisorIn {
                 diag,
@@ -399,7 +454,9 @@ impl Companion {
         let input = ReferenceIn {
             y,
             attitude: self.ingest.attitude(),
-            autopilot_target: self.ingest.autopilot_target(),
+            autopilot_target: self.ingest.fresh_target(t.sample_us, REFERENCE_MAX_AGE_S),
+            pid_desired: self.ingest.pid_desired(REFERENCE_MAX_AGE_S),
+            nav_attitude: self.ingest.nav_attitude(REFERENCE_MAX_AGE_S),
         };
         let reference = self.reference.step(&input, t);
         self.latest.reference = reference;

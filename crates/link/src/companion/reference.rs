@@ -1,8 +1,17 @@
 //! Stage 6, the rate reference: the latest gyro, attitude and autopilot target in, the
 //! [`Reference`] (rates rad/s and their derivative rad/s², FRD) out.
 //!
-//! - `monitor`: the autopilot's own ATTITUDE_TARGET rates (the gyro until one came), with a
-//!   zero derivative.
+//! - `monitor`: the autopilot's own demand, with a zero derivative, from the first source
+//!   that is fresh (no older than [`REFERENCE_MAX_AGE_S`] on the autopilot clock):
+//!   1. ATTITUDE_TARGET's body rates (PX4, ArduCopter);
+//!   2. PID_TUNING's desired rates (ArduPilot, one message per axis: an axis without a fresh
+//!      one takes the gyro's);
+//!   3. NAV_CONTROLLER_OUTPUT's demanded roll φ_d and pitch θ_d, by the first-order law
+//!      p_r = `hold_gain_1_s` (φ_d − φ), q_r = `hold_gain_1_s` (θ_d − θ) (φ, θ the latest
+//!      attitude; the yaw rate is the gyro's, the message demands no yaw);
+//!   4. the gyro itself.
+//!
+//!   The source in use is [`ReferenceStage::source`]. Nothing waits for any of them.
 //! - `rates`/`attitude`, `companion.reference = "script"`: seed 000 §5's profile scaled by
 //!   `reference_scale`, its time counted from engagement (or from the autopilot's boot with
 //!   `reference_from_boot`).
@@ -27,8 +36,39 @@ pub struct ReferenceIn {
     pub y: Vec3,
     /// Latest attitude (Euler ZYX, rad).
     pub attitude: Option<Vec3>,
-    /// Latest autopilot rate target (rad/s).
+    /// Autopilot rate target (ATTITUDE_TARGET, rad/s), if fresh.
     pub autopilot_target: Option<Vec3>,
+    /// PID_TUNING desired rates (rad/s) per FRD axis, those fresh.
+    pub pid_desired: [Option<f64>; 3],
+    /// NAV_CONTROLLER_OUTPUT demanded (roll, pitch) (rad), if fresh.
+    pub nav_attitude: Option<(f64, f64)>,
+}
+
+/// Oldest autopilot demand used as the monitor reference (s, autopilot clock).
+pub const REFERENCE_MAX_AGE_S: f64 = 1.0;
+
+/// Where the monitor-mode reference came from at the last sample.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MonitorSource {
+    AttitudeTarget,
+    PidTuning,
+    NavController,
+    Gyro,
+    /// Not in monitor mode (the scripted or hold reference).
+    Own,
+}
+
+impl MonitorSource {
+    pub fn name(self) -> &'static str {
+        match self {
+            MonitorSource::AttitudeTarget => "ATTITUDE_TARGET rates",
+            MonitorSource::PidTuning => "PID_TUNING desired rates",
+            MonitorSource::NavController => "NAV_CONTROLLER_OUTPUT attitude (first-order law)",
+            MonitorSource::Gyro => "gyro (no autopilot demand)",
+            MonitorSource::Own => "companion's own",
+        }
+    }
 }
 
 /// The reference stage.
@@ -37,6 +77,7 @@ pub struct ReferenceStage {
     mode: OutputMode,
     engaged_at_us: Option<u64>,
     hold_attitude: Option<UnitQuaternion<f64>>,
+    source: MonitorSource,
 }
 
 impl ReferenceStage {
@@ -46,12 +87,43 @@ impl ReferenceStage {
             mode,
             engaged_at_us: None,
             hold_attitude: None,
+            source: if mode == OutputMode::Monitor {
+                MonitorSource::Gyro
+            } else {
+                MonitorSource::Own
+            },
         }
     }
 
     /// Sample time (µs) of engagement, once engaged.
     pub fn engaged_at_us(&self) -> Option<u64> {
         self.engaged_at_us
+    }
+
+    /// The source of the last reference.
+    pub fn source(&self) -> MonitorSource {
+        self.source
+    }
+
+    /// The monitor-mode reference rates (rad/s) and their source (see the module doc).
+    fn monitor(&self, i: &ReferenceIn) -> (Vec3, MonitorSource) {
+        if let Some(r) = i.autopilot_target {
+            return (r, MonitorSource::AttitudeTarget);
+        }
+        if i.pid_desired.iter().any(Option::is_some) {
+            let r = Vec3::from_fn(|k, _| i.pid_desired[k].unwrap_or(i.y[k]));
+            return (r, MonitorSource::PidTuning);
+        }
+        if let (Some((roll_d, pitch_d)), Some(att)) = (i.nav_attitude, i.attitude) {
+            let k = self.p.hold_gain_1_s;
+            let r = Vec3::new(
+                k * wrap_pi(roll_d - att[0]),
+                k * wrap_pi(pitch_d - att[1]),
+                i.y[2],
+            );
+            return (r, MonitorSource::NavController);
+        }
+        (i.y, MonitorSource::Gyro)
     }
 
     fn script(&self, time_us: u64) -> Reference {
@@ -95,8 +167,10 @@ impl Stage for ReferenceStage {
             self.hold_attitude = input.attitude.map(|a| quat_from_euler(&a));
         }
         if self.mode == OutputMode::Monitor {
+            let (rates_rad_s, source) = self.monitor(input);
+            self.source = source;
             return Reference {
-                rates_rad_s: input.autopilot_target.unwrap_or(input.y),
+                rates_rad_s,
                 rates_dot_rad_s2: Vec3::zeros(),
             };
         }
@@ -104,5 +178,49 @@ impl Stage for ReferenceStage {
             ReferenceSource::Script => self.script(t.sample_us),
             ReferenceSource::Hold => self.hold(input.attitude),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Config;
+
+    fn t() -> Time {
+        Time {
+            now_s: 0.0,
+            sample_us: 1_000,
+            dt_s: 0.004,
+        }
+    }
+
+    #[test]
+    fn the_monitor_reference_takes_the_first_fresh_autopilot_demand() {
+        let p = Config::default().companion;
+        let mut r = ReferenceStage::new(&p, OutputMode::Monitor);
+        let y = Vec3::new(0.1, 0.2, 0.3);
+        let mut i = ReferenceIn {
+            y,
+            attitude: Some(Vec3::new(0.1, 0.0, 0.0)),
+            autopilot_target: None,
+            pid_desired: [None; 3],
+            nav_attitude: None,
+        };
+        assert_eq!(r.step(&i, t()).rates_rad_s, y);
+        assert_eq!(r.source(), MonitorSource::Gyro);
+        i.nav_attitude = Some((0.3, -0.1));
+        let k = p.hold_gain_1_s;
+        let out = r.step(&i, t()).rates_rad_s;
+        assert!(
+            (out - Vec3::new(k * 0.2, -k * 0.1, 0.3)).norm() < 1e-12,
+            "{out}"
+        );
+        assert_eq!(r.source(), MonitorSource::NavController);
+        i.pid_desired = [Some(-0.5), None, Some(0.05)];
+        assert_eq!(r.step(&i, t()).rates_rad_s, Vec3::new(-0.5, 0.2, 0.05));
+        assert_eq!(r.source(), MonitorSource::PidTuning);
+        i.autopilot_target = Some(Vec3::new(1.0, 2.0, 3.0));
+        assert_eq!(r.step(&i, t()).rates_rad_s, Vec3::new(1.0, 2.0, 3.0));
+        assert_eq!(r.source(), MonitorSource::AttitudeTarget);
     }
 }

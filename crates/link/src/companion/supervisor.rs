@@ -52,6 +52,12 @@ impl SupervisorStage {
         self.supervisor.state()
     }
 
+    /// Back to NOMINAL, forgetting any fault (the flight-phase gate closed: nothing is judged
+    /// until it opens again).
+    pub fn reset(&mut self) {
+        self.supervisor.reset();
+    }
+
     /// Authority shortfall (0..1) for the supervisor; see the module doc.
     fn authority_shortfall(&self, input: &SupervisorIn) -> f64 {
         if !input.diag.detected {

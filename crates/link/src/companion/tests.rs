@@ -17,6 +17,8 @@ fn hb(c: &mut Companion, out: &mut Vec<MavMessage>) {
             autopilot: AutopilotKind::MavftcSitl,
             is_vehicle: true,
             custom_mode: SITL_MARKER,
+            armed: true,
+            system_status: 4,
         },
         out,
     );
@@ -33,6 +35,7 @@ fn gyro(c: &mut Companion, now: f64, t_us: u64, out: &mut Vec<MavMessage>) {
             time_us: t_us,
             rates_rad_s: Vec3::new(0.01, 0.0, 0.0),
             source: GyroSource::HighresImu,
+            accel_m_s2: None,
         },
         out,
     );
@@ -80,6 +83,7 @@ fn only_the_autopilots_telemetry_is_used() {
             time_us: 5,
             rates_rad_s: Vec3::zeros(),
             source: GyroSource::HighresImu,
+            accel_m_s2: None,
         },
         &mut out,
     );

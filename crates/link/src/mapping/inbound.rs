@@ -5,6 +5,12 @@
 //! naming the field that was non-finite or absurd: |rate| > [`MAX_RATE_RAD_S`], |angle| > 2π,
 //! PWM outside 500..=2500 µs, an attitude quaternion whose norm is off 1 by more than 0.1.
 //! A message the companion and SITL do not use becomes [`Inbound::Other`] with its id.
+//! HEARTBEAT carries the armed flag (`base_mode & MAV_MODE_FLAG_SAFETY_ARMED`) and
+//! `system_status`; a gyro sample carries the accelerometer of the same message when it has
+//! one (specific force, m/s², body FRD: HIGHRES_IMU in m/s², SCALED_IMU in mG × 9.80665e-3;
+//! `None` from ATTITUDE, or when HIGHRES_IMU's `fields_updated` says the accelerometer was
+//! not updated, or a value is non-finite). The flight-phase and air-data messages are decoded
+//! in [`super::air`].
 
 use crate::dialect::{self as d, MavMessage};
 use mavftc_sitl::Vec3;
@@ -41,11 +47,17 @@ pub enum Inbound {
         autopilot: AutopilotKind,
         is_vehicle: bool,
         custom_mode: u32,
+        /// `base_mode & MAV_MODE_FLAG_SAFETY_ARMED`.
+        armed: bool,
+        /// MAV_STATE value.
+        system_status: u8,
     },
     Gyro {
         time_us: u64,
         rates_rad_s: Vec3,
         source: GyroSource,
+        /// Specific force (m/s², body FRD) from the same message, if it has one.
+        accel_m_s2: Option<Vec3>,
     },
     Attitude {
         time_us: u64,
@@ -100,6 +112,43 @@ pub enum Inbound {
         flags: u32,
     },
     Other(u32),
+    /// VFR_HUD (no timestamp): speeds m/s, climb positive up, throttle 0..1.
+    VfrHud {
+        airspeed_m_s: f64,
+        groundspeed_m_s: f64,
+        climb_m_s: f64,
+        throttle_frac: f64,
+    },
+    /// EXTENDED_SYS_STATE's MAV_LANDED_STATE value.
+    ExtendedSysState {
+        landed_state: u8,
+    },
+    /// EKF_STATUS_REPORT's EKF_STATUS_FLAGS bits (ArduPilot).
+    EkfStatus {
+        flags: u16,
+    },
+    /// PID_TUNING of a rate axis (0 roll, 1 pitch, 2 yaw; body FRD), rad/s (ArduPilot).
+    PidTuning {
+        axis: usize,
+        desired_rad_s: f64,
+        achieved_rad_s: f64,
+    },
+    /// NAV_CONTROLLER_OUTPUT's demanded roll and pitch (rad, Euler ZYX, NED).
+    NavController {
+        roll_rad: f64,
+        pitch_rad: f64,
+    },
+    /// SCALED_PRESSURE: absolute pressure (Pa) and temperature (K).
+    Pressure {
+        time_us: u64,
+        press_abs_pa: f64,
+        temperature_k: f64,
+    },
+    /// GLOBAL_POSITION_INT's vertical speed (m/s, NED: positive down).
+    GlobalPosition {
+        time_us: u64,
+        vz_m_s: f64,
+    },
 }
 
 /// Why an inbound message was refused.
@@ -143,6 +192,7 @@ pub fn decode(msg: &MavMessage) -> Result<Inbound, Reject> {
             time_us: m.time_usec,
             rates_rad_s: rates("HIGHRES_IMU.gyro", m.xgyro, m.ygyro, m.zgyro)?,
             source: GyroSource::HighresImu,
+            accel_m_s2: highres_accel(m),
         },
         MavMessage::SCALED_IMU(m) => Inbound::Gyro {
             time_us: boot_us(m.time_boot_ms),
@@ -153,6 +203,7 @@ pub fn decode(msg: &MavMessage) -> Result<Inbound, Reject> {
                 m.zgyro as f32 * 1e-3,
             )?,
             source: GyroSource::ScaledImu,
+            accel_m_s2: Some(Vec3::new(m.xacc as f64, m.yacc as f64, m.zacc as f64) * MG_M_S2),
         },
         MavMessage::ATTITUDE(m) => attitude(m)?,
         MavMessage::SERVO_OUTPUT_RAW(m) => servo_output_raw(m)?,
@@ -215,7 +266,10 @@ fn parameters_and_text(msg: &MavMessage) -> Result<Inbound, Reject> {
             state: m.state as u8,
             flags: m.fault_flags.bits(),
         },
-        other => Inbound::Other(mavlink_core::Message::message_id(other)),
+        other => match super::air::decode_air(other) {
+            Some(r) => r?,
+            None => Inbound::Other(mavlink_core::Message::message_id(other)),
+        },
     })
 }
 
@@ -241,7 +295,25 @@ fn heartbeat(h: &d::HEARTBEAT_DATA) -> Inbound {
         autopilot,
         is_vehicle,
         custom_mode: h.custom_mode,
+        armed: h
+            .base_mode
+            .contains(d::MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED),
+        system_status: h.system_status as u8,
     }
+}
+
+/// One milli-g (m/s²): SCALED_IMU's accelerometer unit.
+const MG_M_S2: f64 = 9.80665e-3;
+
+/// HIGHRES_IMU's accelerometer (m/s², FRD) when updated (bits 0-2 of `fields_updated`, or
+/// no bit set at all, as some senders leave it) and finite.
+fn highres_accel(m: &d::HIGHRES_IMU_DATA) -> Option<Vec3> {
+    let bits = m.fields_updated.bits();
+    if bits != 0 && bits & 0b111 != 0b111 {
+        return None;
+    }
+    let a = Vec3::new(m.xacc as f64, m.yacc as f64, m.zacc as f64);
+    a.iter().all(|x| x.is_finite()).then_some(a)
 }
 
 fn attitude(m: &d::ATTITUDE_DATA) -> Result<Inbound, Reject> {

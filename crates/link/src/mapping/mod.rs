@@ -8,15 +8,18 @@
 //! generated from `dialect/*.xml` ([`ids`] names the ones other modules compare with).
 //!
 //! - [`inbound`]: [`decode`] and [`attitude_rates`] (MAVLink → [`Inbound`]).
+//! - [`air`]: flight-phase, air-data and autopilot-reference messages (into [`Inbound`]).
 //! - [`ftc`]: the FTC_* messages and the dialect's flag values for the diagnosis.
 //! - [`outbound`]: heartbeats, text, setpoints and commands.
 //! - [`telemetry`]: the built-in SITL's telemetry and parameters.
 
+pub mod air;
 pub mod ftc;
 pub mod inbound;
 pub mod outbound;
 pub mod telemetry;
 
+pub use air::*;
 pub use ftc::*;
 pub use inbound::*;
 pub use outbound::*;
@@ -47,6 +50,8 @@ pub mod ids {
     pub const ATTITUDE_TARGET: u32 = d::ATTITUDE_TARGET_DATA::ID;
     pub const SYS_STATUS: u32 = d::SYS_STATUS_DATA::ID;
     pub const FTC_FAULT_TRUTH: u32 = d::FTC_FAULT_TRUTH_DATA::ID;
+    pub const VFR_HUD: u32 = d::VFR_HUD_DATA::ID;
+    pub const EKF_STATUS_REPORT: u32 = d::EKF_STATUS_REPORT_DATA::ID;
     pub const CMD_SET_MESSAGE_INTERVAL: u32 = MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL as u32;
     pub const CMD_DO_SET_MODE: u32 = MavCmd::MAV_CMD_DO_SET_MODE as u32;
     pub const CMD_INJECT_FAILURE: u32 = MavCmd::MAV_CMD_INJECT_FAILURE as u32;

@@ -152,6 +152,7 @@ impl Edge {
                             time_us: t,
                             rates_rad_s: rates,
                             source: mapping::GyroSource::Attitude,
+                            accel_m_s2: None,
                         };
                         self.comp.on_message(now, sys, comp, &g, &mut self.out);
                     }

@@ -7,7 +7,10 @@
 //! as a perfect estimator would give; rates = gyro), HIGHRES_IMU (gyro after faults and
 //! noise), SERVO_OUTPUT_RAW (commanded outputs through the servo calibration),
 //! ATTITUDE_TARGET (the rate setpoint tracked), SYS_STATUS (gyro health), HEARTBEAT (fixed
-//! wing, custom-mode marker), FTC_FAULT_TRUTH.
+//! wing, custom-mode marker, armed: the simulated aircraft is always flying), VFR_HUD (the
+//! airframe's trim airspeed, m/s, level flight) and EKF_STATUS_REPORT (healthy, the flags an
+//! ArduPlane EKF reports in flight: [`SITL_EKF_FLAGS`]) at 10 Hz, what the companion's
+//! flight-phase gate needs, FTC_FAULT_TRUTH.
 
 use super::SitlAutopilot;
 use crate::dialect::MavMessage;
@@ -22,8 +25,12 @@ pub(super) struct Stream {
     pub(super) next_s: f64,
 }
 
+/// EKF_STATUS_FLAGS of the SITL: attitude, velocity (horizontal, vertical), position
+/// (relative, absolute horizontal; absolute vertical), predicted position (relative, absolute).
+pub const SITL_EKF_FLAGS: u16 = 0x033f;
+
 /// The streams at start: the flight telemetry at `rate_hz`, SYS_STATUS and HEARTBEAT at
-/// 1 Hz, FTC_FAULT_TRUTH at 10 Hz, all due at t = 0.
+/// 1 Hz, VFR_HUD, EKF_STATUS_REPORT and FTC_FAULT_TRUTH at 10 Hz, all due at t = 0.
 pub(super) fn default_streams(rate_hz: f64) -> Vec<Stream> {
     let stream = |id, period_s| Stream {
         id,
@@ -42,6 +49,8 @@ pub(super) fn default_streams(rate_hz: f64) -> Vec<Stream> {
     .chain([
         stream(ids::SYS_STATUS, 1.0),
         stream(ids::HEARTBEAT, 1.0),
+        stream(ids::VFR_HUD, 0.1),
+        stream(ids::EKF_STATUS_REPORT, 0.1),
         stream(ids::FTC_FAULT_TRUTH, 0.1),
     ])
     .collect()
@@ -109,6 +118,12 @@ impl SitlAutopilot {
                 10,
             )),
             ids::HEARTBEAT => out.push(mapping::sitl_heartbeat(self.mode() as u32, true)),
+            ids::VFR_HUD => out.push(mapping::vfr_hud(
+                self.ap.airframe().flight.airspeed_m_s,
+                0.0,
+                0.5,
+            )),
+            ids::EKF_STATUS_REPORT => out.push(mapping::ekf_status_report(SITL_EKF_FLAGS)),
             ids::FTC_FAULT_TRUTH => out.push(self.truth()),
             _ => {}
         }
