@@ -218,6 +218,12 @@ impl Edge {
                 .autopilot()
                 .map(|(s, c, k)| format!("{k:?} sys {s} comp {c}")),
             final_state: format!("{:?}", self.comp.supervisor_state()),
+            detector_gate: match self.comp.phase() {
+                (true, _) => "open".into(),
+                (false, Some(r)) => format!("closed: {r}"),
+                (false, None) => "closed: no sample yet".into(),
+            },
+            reference_source: self.comp.reference_source().name().into(),
             setpoint_latency: self.latency.summary(),
             setpoint_ready_latency: self.ready.summary(),
             reports_dropped: self.reports_dropped,

@@ -96,6 +96,10 @@ pub struct RunSummary {
     pub recv_errors: u64,
     pub autopilot: Option<String>,
     pub final_state: String,
+    /// The flight-phase gate at the end ("open" or "closed: <reason>").
+    pub detector_gate: String,
+    /// The monitor-mode rate reference in use at the end (ATTITUDE_TARGET, PID_TUNING, ...).
+    pub reference_source: String,
     /// Datagram received → each setpoint computed from it sent, measured in this process (µs);
     /// one entry per setpoint (a datagram packing several gyro samples gives several).
     pub setpoint_latency: LatencySummary,
@@ -163,6 +167,8 @@ impl RunSummary {
             );
         }
         eprintln!("  final supervisor state: {}", self.final_state);
+        eprintln!("  detector gate: {}", self.detector_gate);
+        eprintln!("  rate reference: {}", self.reference_source);
         for e in &self.events {
             eprintln!("  [{:8.3} s] {}", e.t_s, e.text);
         }
