@@ -194,6 +194,12 @@ impl Edge {
                 .autopilot()
                 .map(|(s, c, k)| format!("{k:?} sys {s} comp {c}")),
             final_state: format!("{:?}", self.comp.supervisor_state()),
+            detector_gate: match self.comp.phase() {
+                (true, _) => "open".into(),
+                (false, Some(r)) => format!("closed: {r}"),
+                (false, None) => "closed: no sample yet".into(),
+            },
+            reference_source: self.comp.reference_source().name().into(),
             setpoint_latency: self.latency.summary(),
             setpoint_ready_latency: self.ready.summary(),
             reports_dropped: self.reports_dropped,
@@ -229,6 +235,7 @@ pub fn deliver(
                         time_us: t,
                         rates_rad_s: rates,
                         source: mapping::GyroSource::Attitude,
+                        accel_m_s2: None,
                     };
                     comp.on_message(now_s, sys, cid, &g, out);
                 }
