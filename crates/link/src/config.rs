@@ -92,6 +92,8 @@ mavftc_core::param_set! {
             "after start or an estimator reset, diagnosis waits this long for the observers to converge";
         min_airspeed_m_s: f64 = 8.0, "m/s", [0, 100],
             "flight-phase gate: the detector judges only at a VFR_HUD airspeed of at least this (and never without VFR_HUD); 0 = no airspeed check. 8 m/s is below the stall speed of small fixed wings (10-15 m/s) and above a taxi or a carried aircraft";
+        airspeed_scheduling: bool = true, "bool", [0, 1],
+            "schedule the observer's and diagnoser's model at the autopilot's VFR_HUD airspeed, the air density (SCALED_PRESSURE, else ISA sea level) and the sample's specific force: damping ∝ ρV, control and constant moments ∝ ρV² about the airframe's reference V0, ρ0 (off: the model stays at V0, ρ0)";
         phase_settle_s: f64 = 5.0, "s", [0, 120],
             "flight-phase gate: once armed, in the air, above min_airspeed_m_s and with a healthy EKF, the detector waits this long (autopilot time) before judging: the take-off transient is over and the estimators, restarted then, have converged; not waited when the companion starts with the vehicle already flying";
         phase_stale_s: f64 = 3.0, "s", [0.1, 60],

@@ -26,7 +26,7 @@ use crate::config::Config;
 use mavftc_core::build::{self, BuildError};
 use mavftc_core::diagnose::{Diagnoser, Diagnosis, DiagnosisInput};
 use mavftc_core::estimate::Estimate;
-use mavftc_core::model::ControlModel;
+use mavftc_core::model::{ControlModel, FlightCondition};
 use mavftc_sitl::{Airframe, SurfaceVec, Vec3};
 
 /// Input of [`DiagnoserStage::step`].
@@ -80,6 +80,11 @@ impl DiagnoserStage {
 
     /// Forget the diagnoser's state and start a new warm-up (the diagnosis in force is kept
     /// until the warm-up ends).
+    /// The flight condition the diagnoser's model is scheduled at from the next step on.
+    pub fn set_condition(&mut self, c: &FlightCondition) {
+        self.diagnoser.set_condition(c);
+    }
+
     pub fn reset(&mut self) {
         self.warm_until_us = None;
         self.last_us = None;

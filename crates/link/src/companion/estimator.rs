@@ -21,7 +21,7 @@ use crate::config::Config;
 use mavftc_core::actuator::{ActuatorBank, ActuatorModel};
 use mavftc_core::build::{self, BuildError};
 use mavftc_core::estimate::{Estimate, FaultEstimator, Sample};
-use mavftc_core::model::ControlModel;
+use mavftc_core::model::{ControlModel, FlightCondition};
 use mavftc_sitl::{Airframe, SurfaceVec, Vec3};
 
 /// Input of [`SurfaceEstimator::step`].
@@ -57,6 +57,12 @@ impl SurfaceEstimator {
             last_us: None,
             gap_reset_s: cfg.companion.gap_reset_s,
         })
+    }
+
+    /// The flight condition the model is scheduled at from the next step on (see
+    /// `mavftc_core::model::schedule`).
+    pub fn set_condition(&mut self, c: &FlightCondition) {
+        self.estimator.set_condition(c);
     }
 
     /// Forget the estimate (the actuator positions are re-set by the next `dt_s` = 0 step).

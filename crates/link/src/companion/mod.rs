@@ -91,6 +91,7 @@ use control_law::{LawIn, RateLaw};
 use diagnoser::{DiagnoserIn, DiagnoserStage};
 use estimator::{EstimatorIn, SurfaceEstimator};
 use ingest::air::AirData;
+use mavftc_core::model::FlightCondition;
 use ingest::{Admitted, GyroIn, Ingest, Observed};
 use output::{Output, OutputIn};
 use params::{MapOutcome, ParamsStage};
@@ -192,6 +193,8 @@ pub struct Companion {
     reports: Reports,
     /// The vehicle's channel map (servo outputs are used only once it is known).
     params: ParamsStage,
+    /// `companion.airspeed_scheduling`.
+    airspeed_scheduling: bool,
     /// The latest results of the stages, for the periodic reports.
     latest: Snapshot,
 }
@@ -214,6 +217,7 @@ impl Companion {
                 cfg.companion.param_timeout_s,
             ),
             reports: Reports::new(airframe, &cfg.companion),
+            airspeed_scheduling: cfg.companion.airspeed_scheduling,
             latest: Snapshot::default(),
         })
     }
@@ -436,6 +440,23 @@ impl Companion {
         self.command(g.rates_rad_s, t, out);
     }
 
+    /// The flight condition to schedule the model at: the autopilot's airspeed (VFR_HUD),
+    /// density and the sample's specific force, when `companion.airspeed_scheduling` is on
+    /// and an airspeed has been received; else None (the model stays at its reference).
+    /// Staleness is the phase gate's concern: while the airspeed is stale the gate is closed
+    /// and nothing is judged.
+    fn air_condition(&self) -> Option<FlightCondition> {
+        if !self.airspeed_scheduling {
+            return None;
+        }
+        let air = self.ingest.air_data();
+        Some(FlightCondition {
+            airspeed_m_s: air.airspeed_m_s?,
+            density_kg_m3: air.density_kg_m3,
+            specific_force_m_s2: air.specific_force_m_s2,
+        })
+    }
+
     /// The flight-phase gate's restart and change (see the module doc).
     fn on_gate(&mut self, now_s: f64, gate: PhaseOut, out: &mut Vec<MavMessage>) {
         if gate.restart {
@@ -467,6 +488,10 @@ impl Companion {
         t: Time,
         out: &mut Vec<MavMessage>,
     ) {
+        if let Some(c) = self.air_condition() {
+            self.estimator.set_condition(&c);
+            self.diagnoser.set_condition(&c);
+        }
         let (est, u) = self.estimator.step(&EstimatorIn { y, u_cmd }, t);
         self.latest.est = est;
         let input = DiagnoserIn {
