@@ -77,7 +77,13 @@ mavftc_core::param_set! {
         component_id: u8 = 191, "-", [1, 255],
             "our MAVLink component id (191 = MAV_COMP_ID_ONBOARD_COMPUTER)";
         stream_rate_hz: f64 = 250.0, "Hz", [1, 1000],
-            "rate asked of the autopilot for HIGHRES_IMU, ATTITUDE, SERVO_OUTPUT_RAW, ATTITUDE_TARGET";
+            "rate asked of the autopilot for the fast streams (HIGHRES_IMU, ATTITUDE, SERVO_OUTPUT_RAW, ATTITUDE_TARGET, VFR_HUD, PID_TUNING); refused: halved until granted, then refined to the largest granted whole-ms interval";
+        slow_stream_rate_hz: f64 = 10.0, "Hz", [0.1, 1000],
+            "rate asked for the slow streams (EKF_STATUS_REPORT, EXTENDED_SYS_STATE, NAV_CONTROLLER_OUTPUT, SCALED_PRESSURE, GLOBAL_POSITION_INT)";
+        stream_min_rate_hz: f64 = 10.0, "Hz", [0.1, 1000],
+            "floor of the stream back-off: a stream refused at every rate down to this one is given up (said once, not an error)";
+        statustext_window_s: f64 = 10.0, "s", [0.5, 3600],
+            "a repeating STATUSTEXT (telemetry lost/back, link back, the same text again) is said at once the first time, then counted and summarised once per this window";
         status_rate_hz: f64 = 10.0, "Hz", [0.1, 100],
             "rate of FTC_* and NAMED_VALUE_FLOAT reports";
         stale_timeout_s: f64 = 0.2, "s", [0.01, 10],

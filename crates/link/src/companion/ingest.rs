@@ -22,9 +22,9 @@
 //!   dropped; a duplicate timestamp or an older one is dropped; an older one by more than 10 s
 //!   is an autopilot reboot and, like a gap longer than `gap_reset_s`, resets the estimators
 //!   (the admitted sample then has `dt_s` = 0);
-//! - SET_MESSAGE_INTERVAL is asked of the autopilot (or its oldest candidate) once a second
-//!   for each stream until ACKed, 3 tries ([`streams`]); an ACK (which does not name the
-//!   message) from that sender settles the oldest unsettled request;
+//! - SET_MESSAGE_INTERVAL is asked of the autopilot (or its oldest candidate), backed off
+//!   to the rate it grants ([`streams`]); an ACK (which does not name the message) from that
+//!   sender settles the one request in flight, its STATUSTEXT may name a refused one;
 //! - no admitted gyro sample for `stale_timeout_s` (local time) makes the link stale until the
 //!   next one.
 
@@ -37,7 +37,7 @@ use mavftc_sitl::{Airframe, SurfaceVec, Vec3};
 pub mod pin;
 pub mod streams;
 use pin::{Pin, Sender, Source};
-use streams::Streams;
+use streams::{Outcome, Rates, Streams};
 
 /// A gyro sample as it came (rates in rad/s, FRD; timestamp in µs on the autopilot clock).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -135,9 +135,14 @@ impl Ingest {
 
     /// The ingest counters, with the pinning's.
     pub fn counters(&self) -> Counters {
+        let s = self.streams.counts();
         Counters {
             foreign_heartbeats: self.pin.counts.foreign_heartbeats,
             candidates_released: self.pin.counts.candidates_released,
+            streams_granted: s.granted,
+            streams_given_up: s.given_up,
+            stream_fast_interval_us: s.fast_interval_us,
+            stream_slow_interval_us: s.slow_interval_us,
             ..self.counters
         }
     }
@@ -291,6 +296,9 @@ impl Ingest {
             {
                 self.on_interval_ack(*result)
             }
+            Inbound::StatusText { text, .. } if self.pin.primary() == Some(from) => {
+                self.streams.on_text(text)
+            }
             _ => {}
         }
         Observed::Nothing
@@ -315,7 +323,7 @@ impl Ingest {
     }
 
     fn on_interval_ack(&mut self, result: u8) {
-        match self.streams.on_ack(result) {
+        match self.streams.on_ack(result, &self.rates()) {
             Some(true) => self.counters.interval_acks_accepted += 1,
             Some(false) => self.counters.interval_acks_refused += 1,
             None => {}
@@ -346,14 +354,27 @@ impl Ingest {
         });
     }
 
-    /// Ask for each stream not yet ACKed ([`streams`]), of the autopilot or else of the
-    /// oldest candidate; candidates without telemetry for `pin_confirm_s` are released here.
-    pub fn request_streams(&mut self, now_s: f64, out: &mut Vec<MavMessage>) {
-        self.pin.expire(now_s);
-        if let Some(target) = self.pin.primary() {
-            self.streams
-                .request(now_s, target, self.p.stream_rate_hz, out);
+    /// The stream requests ([`streams`]).
+    pub fn streams(&self) -> &Streams {
+        &self.streams
+    }
+
+    fn rates(&self) -> Rates {
+        Rates {
+            fast_hz: self.p.stream_rate_hz,
+            slow_hz: self.p.slow_stream_rate_hz,
+            min_hz: self.p.stream_min_rate_hz,
         }
+    }
+
+    /// Ask for each stream not yet settled ([`streams`]), of the autopilot or else of the
+    /// oldest candidate; candidates without telemetry for `pin_confirm_s` are released here.
+    /// The outcome, once every request is settled.
+    pub fn request_streams(&mut self, now_s: f64, out: &mut Vec<MavMessage>) -> Option<Outcome> {
+        self.pin.expire(now_s);
+        let target = self.pin.primary()?;
+        let rates = self.rates();
+        self.streams.request(now_s, target, &rates, out)
     }
 
     /// Mark the link stale after `stale_timeout_s` without an admitted sample; the notice to

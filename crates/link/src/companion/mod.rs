@@ -57,7 +57,8 @@
 //!    `monitor` nothing is sent.
 //!
 //! Periodically ([`Companion::on_tick`]): HEARTBEAT (1 Hz), SET_MESSAGE_INTERVAL requests
-//! (retried until ACKed, 3 tries), staleness (STATUSTEXT on telemetry loss), and the
+//! (backed off to the granted rate, the outcome said once: [`ingest::streams`]), staleness
+//! (STATUSTEXT on telemetry loss; repeats summarised per window by [`reports`]), and the
 //! FTC_STATUS / FTC_ACTUATOR_HEALTH / FTC_SENSOR_HEALTH / FTC_CONTROL / NAMED_VALUE_FLOAT
 //! reports at `status_rate_hz` ([`reports`]).
 
@@ -157,6 +158,14 @@ pub struct Counters {
     pub faults_declared: u64,
     pub interval_acks_accepted: u64,
     pub interval_acks_refused: u64,
+    /// Streams granted / given up (refused at every rate down to the floor, or never ACKed).
+    pub streams_granted: u64,
+    pub streams_given_up: u64,
+    /// Granted interval of the fast / slow stream group (µs; 0 = not granted yet).
+    pub stream_fast_interval_us: u64,
+    pub stream_slow_interval_us: u64,
+    /// STATUSTEXTs held back as repeats (counted, summarised once per window).
+    pub statustext_suppressed: u64,
 }
 
 /// Why a companion could not be built from its configuration.
@@ -219,6 +228,11 @@ impl Companion {
         self.ingest.header_ids()
     }
 
+    /// The granted rate of message `id` (Hz), once the autopilot granted it.
+    pub fn granted_stream_hz(&self, id: u32) -> Option<f64> {
+        self.ingest.streams().granted_hz(id)
+    }
+
     /// Everything counted so far, from every stage.
     pub fn counters(&self) -> Counters {
         let r = self.reports.counts();
@@ -227,6 +241,7 @@ impl Companion {
             status_sent: r.status_sent,
             statustext_sent: r.statustext_sent,
             faults_declared: r.faults_declared,
+            statustext_suppressed: r.statustext_suppressed,
             ..self.ingest.counters()
         }
     }
@@ -295,10 +310,19 @@ impl Companion {
     pub fn on_tick(&mut self, now_s: f64, out: &mut Vec<MavMessage>) {
         self.reports.start(now_s);
         self.reports.heartbeat(now_s, out);
-        self.ingest.request_streams(now_s, out);
-        if let Some((severity, text)) = self.ingest.check_stale(now_s, self.mode) {
-            self.say(now_s, severity, text, out);
+        if let Some(o) = self.ingest.request_streams(now_s, out) {
+            self.say(now_s, o.severity, o.text, out);
+            if !o.detail.is_empty() {
+                self.reports.note(now_s, None, o.detail);
+            }
         }
+        if let Some((severity, text)) = self.ingest.check_stale(now_s, self.mode) {
+            let sample_t_s = self.ingest.last_sample_us().map(|t| t as f64 * 1e-6);
+            self.reports
+                .telemetry(now_s, sample_t_s, reports::Telemetry::Lost, severity, text);
+        }
+        self.reports.flush_repeats(now_s);
+        self.reports.drain_into(out);
         if self.reports.status_due(now_s) && self.ingest.last_sample_us().is_some() {
             self.latest.stale = self.ingest.stale();
             self.latest.state = self.supervisor.state();
@@ -341,12 +365,11 @@ impl Companion {
             self.reset_estimators();
         }
         if recovered {
-            self.say(
-                now_s,
-                5,
-                "mavftc: telemetry back, estimators restarted".into(),
-                out,
-            );
+            let text = "mavftc: telemetry back, estimators restarted".into();
+            let sample_t_s = Some(t.sample_s());
+            self.reports
+                .telemetry(now_s, sample_t_s, reports::Telemetry::Back, 5, text);
+            self.reports.drain_into(out);
         }
         self.latest.y = g.rates_rad_s;
         self.latest.t_us = g.time_us;

@@ -15,7 +15,12 @@
 //!   isolated to one) not declared yet, which is also announced by STATUSTEXT;
 //! - the event log keeps at most `MAX_EVENTS` (the oldest half goes when full) and
 //!   [`MAX_DETECTIONS`] declarations (later ones are only counted);
-//! - HEARTBEAT at 1 Hz, the status set at `status_rate_hz` (local time).
+//! - HEARTBEAT at 1 Hz, the status set at `status_rate_hz` (local time);
+//! - repeating STATUSTEXT is rate-limited ([`repeats`]): telemetry losses and recoveries
+//!   ([`Reports::telemetry`]) and any other text said again within
+//!   `statustext_window_s` are counted (`statustext_suppressed`) and summarised once per
+//!   window ([`Reports::flush_repeats`], on each tick); every held-back text is still an
+//!   event. Texts of severity ≤ 4 are also logged at `warn` (stderr by default).
 
 use super::{OutputMode, Stage, Time};
 use crate::config::CompanionParams;
@@ -26,6 +31,10 @@ use mavftc_core::diagnose::supervisor::{SupervisorState, Transition};
 use mavftc_core::diagnose::{flags, Diagnosis, Element, FaultClass};
 use mavftc_core::estimate::Estimate;
 use mavftc_sitl::{Airframe, Vec3, MAX_SURFACES};
+
+pub mod repeats;
+pub use repeats::Telemetry;
+use repeats::{Episodes, Repeats, Verdict};
 
 /// A fault declaration: the diagnoser's first detection after NOMINAL, or a fault of another
 /// unit (gyro vs surfaces) detected while an earlier one is still being handled.
@@ -108,6 +117,8 @@ pub struct ReportCounts {
     pub status_sent: u64,
     pub statustext_sent: u64,
     pub faults_declared: u64,
+    /// STATUSTEXTs held back as repeats (each still an event).
+    pub statustext_suppressed: u64,
 }
 
 /// The reports stage.
@@ -126,6 +137,8 @@ pub struct Reports {
     boot_s: f64,
     last_status_s: f64,
     last_heartbeat_s: f64,
+    episodes: Episodes,
+    repeats: Repeats,
 }
 
 impl Reports {
@@ -143,6 +156,8 @@ impl Reports {
             boot_s: f64::NAN,
             last_status_s: f64::NEG_INFINITY,
             last_heartbeat_s: f64::NEG_INFINITY,
+            episodes: Episodes::new(p.statustext_window_s, p.stale_timeout_s),
+            repeats: Repeats::new(p.statustext_window_s),
         }
     }
 
@@ -186,9 +201,52 @@ impl Reports {
         }
     }
 
-    /// A STATUSTEXT and its event.
+    /// A STATUSTEXT and its event; a repeat within the window only the event ([`repeats`]).
     pub fn text(&mut self, now_s: f64, sample_t_s: Option<f64>, severity: u8, msg: String) {
-        tracing::info!(severity, "{msg}");
+        match self.repeats.on(now_s, severity, &msg) {
+            Verdict::Send => self.send_text(now_s, sample_t_s, severity, msg),
+            Verdict::Hold => self.hold(now_s, sample_t_s, msg),
+        }
+    }
+
+    /// A telemetry loss or recovery: said, or counted for the window's summary.
+    pub fn telemetry(
+        &mut self,
+        now_s: f64,
+        sample_t_s: Option<f64>,
+        what: Telemetry,
+        severity: u8,
+        msg: String,
+    ) {
+        match self.episodes.on(now_s, what) {
+            Verdict::Send => self.send_text(now_s, sample_t_s, severity, msg),
+            Verdict::Hold => self.hold(now_s, sample_t_s, msg),
+        }
+    }
+
+    /// The summaries of the windows ended by `now_s` (s), into the outbox.
+    pub fn flush_repeats(&mut self, now_s: f64) {
+        if let Some(text) = self.episodes.flush(now_s) {
+            self.send_text(now_s, None, 4, text);
+        }
+        let mut texts = Vec::new();
+        self.repeats.flush(now_s, &mut texts);
+        for text in texts {
+            self.send_text(now_s, None, 5, text);
+        }
+    }
+
+    fn hold(&mut self, now_s: f64, sample_t_s: Option<f64>, msg: String) {
+        self.counts.statustext_suppressed += 1;
+        self.note(now_s, sample_t_s, format!("{msg} (repeat, not sent)"));
+    }
+
+    fn send_text(&mut self, now_s: f64, sample_t_s: Option<f64>, severity: u8, msg: String) {
+        if severity <= 4 {
+            tracing::warn!(severity, "{msg}");
+        } else {
+            tracing::info!(severity, "{msg}");
+        }
         self.outbox.push(mapping::status_text(severity, &msg));
         self.note(now_s, sample_t_s, msg);
         self.counts.statustext_sent += 1;
