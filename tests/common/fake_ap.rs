@@ -1,6 +1,12 @@
 //! A scripted autopilot over real loopback UDP: the built-in SITL's MAVLink face stepped by
 //! the test (sans-IO), its telemetry packed into datagrams with a chosen header, a companion
 //! (`mavftc run` logic, `udpin:`) in its own thread, and hooks to rewrite or add frames.
+//!
+//! By default the companion's commands go to the SITL face and its answers are dropped. With
+//! an [`IntervalLimit`] set (`interval_limit`), the fake answers
+//! SET_MESSAGE_INTERVAL as ArduPilot at a given loop rate does (DENIED and its STATUSTEXT
+//! below the shortest interval, else the SITL face's own ACK, sent back) and streams at the
+//! granted rate.
 
 use mavftc::config::Config;
 use mavftc::link::companion::OutputMode;
@@ -64,6 +70,23 @@ pub struct Heard {
     pub texts: Vec<String>,
 }
 
+/// ArduPilot's SET_MESSAGE_INTERVAL rule: an interval shorter than `min_interval_us` (µs;
+/// floor(loop period µs / 800) ms, 25 ms at SCHED_LOOP_RATE 50) is answered DENIED with the
+/// STATUSTEXT "Requested rate for message ID N too fast. Increase SCHED_LOOP_RATE"; others go
+/// to the SITL face, whose answer (ACK, or DENIED for a message it does not stream) is sent
+/// back.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IntervalLimit {
+    pub min_interval_us: f64,
+}
+
+/// What an [`IntervalLimit`] did.
+#[derive(Debug, Default, Clone)]
+pub struct IntervalLog {
+    /// (message id, interval µs, accepted) of each request, in order.
+    pub requests: Vec<(u32, f64, bool)>,
+}
+
 /// The scripted autopilot: a SITL face, a socket and a sequence number.
 pub struct FakeAutopilot {
     pub ap: SitlAutopilot,
@@ -72,20 +95,30 @@ pub struct FakeAutopilot {
     seq: u8,
     parser: FrameParser,
     pub heard: Heard,
+    /// None (default): commands are not answered.
+    pub interval_limit: Option<IntervalLimit>,
+    pub intervals: IntervalLog,
 }
 
 impl FakeAutopilot {
     pub fn new(port: u16) -> Self {
+        Self::with_options(port, SitlOptions::default())
+    }
+
+    /// With the SITL face's options (e.g. its default `stream_rate_hz`).
+    pub fn with_options(port: u16, opts: SitlOptions) -> Self {
         let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
         sock.set_read_timeout(Some(Duration::from_millis(2)))
             .unwrap();
         Self {
-            ap: SitlAutopilot::new(Airframe::cao2019(), SitlOptions::default()),
+            ap: SitlAutopilot::new(Airframe::cao2019(), opts),
             sock,
             peer: format!("127.0.0.1:{port}"),
             seq: 0,
             parser: FrameParser::new(),
             heard: Heard::default(),
+            interval_limit: None,
+            intervals: IntervalLog::default(),
         }
     }
 
@@ -132,10 +165,54 @@ impl FakeAutopilot {
                 }
                 if let Ok(inb) = mapping::decode(&m) {
                     let mut out = Vec::new();
-                    self.ap.on_message(&inb, &mut out);
+                    self.answer(&inb, &mut out);
                 }
             }
         }
+    }
+
+    /// A decoded message to the SITL face; with an [`IntervalLimit`], SET_MESSAGE_INTERVAL
+    /// is judged first and the answers are sent back.
+    fn answer(&mut self, inb: &mapping::Inbound, out: &mut Vec<MavMessage>) {
+        let Some(limit) = self.interval_limit else {
+            return self.ap.on_message(inb, out);
+        };
+        let interval = match inb {
+            mapping::Inbound::Command {
+                command, params, ..
+            } if *command == mapping::ids::CMD_SET_MESSAGE_INTERVAL => {
+                Some((params[0] as u32, params[1] as f64))
+            }
+            _ => None,
+        };
+        match interval {
+            Some((id, us)) if us > 0.0 && us < limit.min_interval_us => {
+                self.intervals.requests.push((id, us, false));
+                let text = format!(
+                    "Requested rate for message ID {id} too fast. Increase SCHED_LOOP_RATE"
+                );
+                out.push(mapping::status_text(4, &text));
+                let cmd = mapping::ids::CMD_SET_MESSAGE_INTERVAL;
+                out.extend(mapping::command_ack(
+                    cmd,
+                    mapping::ids::RESULT_DENIED,
+                    (0, 0),
+                ));
+            }
+            Some((id, us)) => {
+                self.ap.on_message(inb, out);
+                let ok = out.iter().any(|m| {
+                    matches!(m, MavMessage::COMMAND_ACK(a) if a.result as u8 == mapping::ids::RESULT_ACCEPTED)
+                });
+                self.intervals.requests.push((id, us, ok));
+            }
+            None => {
+                self.ap.on_message(inb, out);
+                return;
+            }
+        }
+        let msgs = std::mem::take(out);
+        self.send(1, 1, &msgs);
     }
 
     /// Fly `sim_s` of simulated time as system 1 component 1, `imu_per_datagram` IMU samples

@@ -132,8 +132,9 @@ impl RunSummary {
         eprintln!("  source: before heartbeat {} | wrong system {} | wrong component {} | foreign heartbeats {} | candidates released {}; stale servo {} | stale attitude {}", c.before_heartbeat, c.wrong_system, c.wrong_component, c.foreign_heartbeats, c.candidates_released, c.stale_servo, c.stale_attitude);
         eprintln!("  setpoints sent {}; reports {}; STATUSTEXT {}; telemetry losses {}; faults declared {}", c.setpoints_sent, c.status_sent, c.statustext_sent, c.telemetry_losses, c.faults_declared);
         eprintln!(
-            "  stream requests accepted {} refused {}",
-            c.interval_acks_accepted, c.interval_acks_refused
+            "  stream requests accepted {} refused {}; streams granted {} given up {}; fast interval {} µs, slow {} µs; STATUSTEXT held back as repeats {}",
+            c.interval_acks_accepted, c.interval_acks_refused, c.streams_granted, c.streams_given_up,
+            c.stream_fast_interval_us, c.stream_slow_interval_us, c.statustext_suppressed
         );
         let l = &self.setpoint_latency;
         if l.count > 0 {

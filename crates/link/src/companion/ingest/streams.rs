@@ -41,6 +41,10 @@ use crate::dialect::{self as d, MavMessage};
 use crate::mapping::{self, ids};
 use mavlink_core::MessageData;
 
+mod text;
+use text::outcome_of;
+pub use text::{hz_text, name, too_fast_id, Outcome};
+
 /// Most tries per request.
 pub const MAX_TRIES: u32 = 3;
 /// Time between tries of one request (s).
@@ -69,27 +73,6 @@ pub const SLOW: [u32; 5] = [
     d::SCALED_PRESSURE_DATA::ID,
     d::GLOBAL_POSITION_INT_DATA::ID,
 ];
-
-/// A stream's name for the outcome text.
-pub fn name(id: u32) -> &'static str {
-    const NAMES: [&str; 11] = [
-        "HIGHRES_IMU",
-        "ATTITUDE",
-        "SERVO_OUTPUT_RAW",
-        "ATTITUDE_TARGET",
-        "VFR_HUD",
-        "PID_TUNING",
-        "EKF_STATUS_REPORT",
-        "EXTENDED_SYS_STATE",
-        "NAV_CONTROLLER_OUTPUT",
-        "SCALED_PRESSURE",
-        "GLOBAL_POSITION_INT",
-    ];
-    FAST.iter()
-        .chain(SLOW.iter())
-        .position(|&k| k == id)
-        .map_or("?", |i| NAMES[i])
-}
 
 /// The rates asked for (Hz).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -133,30 +116,18 @@ pub enum State {
 }
 
 #[derive(Debug, Clone, Copy)]
-struct Request {
-    id: u32,
-    slow: bool,
-    state: State,
+pub(super) struct Request {
+    pub(super) id: u32,
+    pub(super) slow: bool,
+    pub(super) state: State,
     /// Longest interval refused (µs).
-    refused_us: Option<u64>,
+    pub(super) refused_us: Option<u64>,
     /// Shortest interval granted (µs).
     granted_us: Option<u64>,
     /// Asked at the leader's interval: a refusal gives it up.
     follower: bool,
     /// The autopilot said by STATUSTEXT that the request in flight is too fast.
     text_refused: bool,
-}
-
-/// What to say once every request is settled.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Outcome {
-    /// MAV_SEVERITY: 4 (warning) if the fast rate was refused or a fast stream is missing,
-    /// else 6 (info).
-    pub severity: u8,
-    /// Short enough for one STATUSTEXT (50 bytes), e.g. `mavftc: streams at 40 Hz (250 refused)`.
-    pub text: String,
-    /// Every stream given up and why (empty if none), for the event log.
-    pub detail: String,
 }
 
 /// Stream counts for the summary.
@@ -464,71 +435,6 @@ fn next_interval(
         (Some(r), None) if r.saturating_mul(2) <= floor_us => Next::Ask(r * 2),
         (Some(r), None) if r < floor_us => Next::Ask(floor_us),
         _ => Next::GiveUp,
-    }
-}
-
-/// `N` of ArduPilot's "Requested rate for message ID N too fast. Increase SCHED_LOOP_RATE".
-pub fn too_fast_id(text: &str) -> Option<u32> {
-    let rest = text.strip_prefix("Requested rate for message ID ")?;
-    let end = rest.find(|c: char| !c.is_ascii_digit())?;
-    rest[end..].starts_with(" too fast").then_some(())?;
-    rest[..end].parse().ok()
-}
-
-/// A rate for a text: at most two decimals, no trailing zeros (40, 31.25, 41.67).
-pub fn hz_text(hz: f64) -> String {
-    let s = format!("{:.2}", hz);
-    s.trim_end_matches('0').trim_end_matches('.').to_string()
-}
-
-fn outcome_of(requests: &[Request], rates: &Rates) -> Outcome {
-    let lead = requests
-        .iter()
-        .find(|r| !r.slow && matches!(r.state, State::Granted { .. }));
-    let asked = hz_text(rates.fast_hz);
-    let mut severity = 6;
-    let mut text = match lead.map(|r| (r.state, r.refused_us.is_some())) {
-        Some((State::Granted { interval_us }, refused)) => {
-            let got = hz_text(1e6 / interval_us as f64);
-            if refused {
-                severity = 4;
-                format!("mavftc: streams at {got} Hz ({asked} refused)")
-            } else {
-                format!("mavftc: streams at {got} Hz")
-            }
-        }
-        _ => {
-            severity = 4;
-            format!("mavftc: no stream granted ({asked} Hz asked)")
-        }
-    };
-    let lost: Vec<&Request> = requests
-        .iter()
-        .filter(|r| matches!(r.state, State::GaveUp(_)))
-        .collect();
-    if !lost.is_empty() {
-        text.push_str(&format!(", {} not granted", lost.len()));
-        if lost.iter().any(|r| !r.slow && FAST[..3].contains(&r.id)) {
-            severity = 4;
-        }
-    }
-    let detail = lost
-        .iter()
-        .map(|r| match r.state {
-            State::GaveUp(GaveUp::NoAck) => format!("{} (no ACK)", name(r.id)),
-            _ => format!("{} (refused)", name(r.id)),
-        })
-        .collect::<Vec<_>>()
-        .join(", ");
-    let detail = if detail.is_empty() {
-        detail
-    } else {
-        format!("mavftc: streams not granted: {detail}")
-    };
-    Outcome {
-        severity,
-        text,
-        detail,
     }
 }
 

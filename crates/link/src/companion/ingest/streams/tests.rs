@@ -76,7 +76,7 @@ fn arduplane_at_50_hz_settles_at_40_hz() {
     }
     // The followers were each asked once, at the leader's rate.
     assert_eq!(seen.len(), lead.len() + FAST.len() - 1 + SLOW.len());
-    assert_eq!(o.text, "mavftc: streams at 40 Hz (250 refused)");
+    assert_eq!(o.text, "mavftc: streams 40 Hz (250 refused)");
     assert_eq!(o.severity, 4);
     assert!(o.detail.is_empty());
     let c = s.counts();
@@ -102,7 +102,7 @@ fn px4_grants_at_once_and_unknown_messages_are_given_up_quietly() {
         Some(10.0),
         "the next slow leader"
     );
-    assert_eq!(o.text, "mavftc: streams at 250 Hz, 3 not granted");
+    assert_eq!(o.text, "mavftc: streams 250 Hz, 3 not granted");
     assert_eq!(o.severity, 6);
     assert_eq!(
         o.detail,
@@ -121,10 +121,7 @@ fn a_request_never_acked_is_retried_three_times_then_not_an_error() {
         Some(State::GaveUp(GaveUp::NoAck))
     );
     assert_eq!(s.granted_hz(ids::ATTITUDE), Some(40.0));
-    assert_eq!(
-        o.text,
-        "mavftc: streams at 40 Hz (250 refused), 1 not granted"
-    );
+    assert_eq!(o.text, "mavftc: streams 40 Hz (250 refused), 1 not granted");
     assert_eq!(
         o.detail,
         "mavftc: streams not granted: ATTITUDE_TARGET (no ACK)"
