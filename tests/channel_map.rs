@@ -15,12 +15,16 @@ use mavftc::link::companion::OutputMode;
 use mavftc::link::mapping;
 use std::time::Duration;
 
-fn fly(cfg: Config, answer_params: bool, sim_s: f64) -> (Vec<String>, Vec<String>) {
+/// Fly `sim_s` of simulated time, listen (answering parameter requests) for `pause_s` of wall
+/// time (the exchange's retries and timeout run on local time), fly 1 s more.
+fn fly(cfg: Config, answer_params: bool, sim_s: f64, pause_s: f64) -> (Vec<String>, Vec<String>) {
     let c = CompanionUnderTest::start(cfg, OutputMode::Rates);
     let mut ap = FakeAutopilot::new(c.port);
     ap.answer_params = answer_params;
     ap.send(1, 1, &[mapping::sitl_heartbeat(0, true)]);
-    let sent = ap.fly(sim_s, 1, |_, _, _| {});
+    let mut sent = ap.fly(sim_s, 1, |_, _, _| {});
+    ap.hear(1, Duration::from_secs_f64(pause_s));
+    sent += ap.fly(sim_s + 1.0, 1, |_, _, _| {});
     ap.hear(0, Duration::from_millis(300));
     let s = c.stop();
     let events: Vec<String> = s.events.iter().map(|e| e.text.clone()).collect();
@@ -38,7 +42,7 @@ fn fly(cfg: Config, answer_params: bool, sim_s: f64) -> (Vec<String>, Vec<String
 
 #[test]
 fn the_sitls_map_is_read_and_reported_once() {
-    let (texts, events) = fly(Config::default(), true, 4.0);
+    let (texts, events) = fly(Config::default(), true, 2.0, 3.0);
     let first: Vec<&String> = texts
         .iter()
         .filter(|t| t.starts_with("FTC: channels"))
@@ -64,7 +68,7 @@ fn the_sitls_map_is_read_and_reported_once() {
 fn a_silent_autopilot_falls_back_to_the_airframe_once() {
     let mut cfg = Config::default();
     cfg.companion.param_timeout_s = 1.0;
-    let (texts, events) = fly(cfg, false, 4.0);
+    let (texts, events) = fly(cfg, false, 2.0, 1.5);
     let said = texts
         .iter()
         .filter(|t| t.contains("did not answer"))
