@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import random
 import sys
 
@@ -47,6 +48,12 @@ for _axis in "xyz":
 # Streams this link asks for (message id, Hz): attitude for scoring, the rest for the plan.
 STREAMS = {"ATTITUDE": (30, 40.0), "GLOBAL_POSITION_INT": (33, 10.0), "VFR_HUD": (74, 10.0),
            "NAV_CONTROLLER_OUTPUT": (62, 10.0), "SYS_STATUS": (1, 2.0), "SYSTEM_TIME": (2, 2.0)}
+# --streams record: what a replay of the companion needs, small enough to keep (< 2 MB for a
+# 5 min flight): the fast group at 40 Hz without HIGHRES_IMU (ATTITUDE carries the rates).
+STREAMS_RECORD = {"ATTITUDE": (30, 40.0), "SERVO_OUTPUT_RAW": (36, 40.0), "VFR_HUD": (74, 10.0),
+                  "PID_TUNING": (194, 10.0), "GLOBAL_POSITION_INT": (33, 5.0),
+                  "NAV_CONTROLLER_OUTPUT": (62, 5.0), "EKF_STATUS_REPORT": (193, 2.0),
+                  "SCALED_PRESSURE": (29, 2.0), "SYS_STATUS": (1, 2.0), "SYSTEM_TIME": (2, 2.0)}
 
 
 def parse_args(argv=None):
@@ -64,7 +71,12 @@ def parse_args(argv=None):
     p.add_argument("--cruise-at", type=float, help="s after take-off to switch to CRUISE")
     p.add_argument("--rtl-at", type=float, help="s after take-off to switch to RTL")
     p.add_argument("--guided-at", type=float, help="s after take-off to switch to GUIDED")
+    p.add_argument("--guided-probe-deg", type=float,
+                   help="after GUIDED: the driver sends SET_ATTITUDE_TARGET roll DEG (pitch 5 deg) "
+                        "for 8 s and records whether ArduPlane flies it (no companion commanding)")
     p.add_argument("--land", action="store_true", help="land by an AUTO mission at the end")
+    p.add_argument("--streams", choices=["test", "record"], default="test",
+                   help="this link's streams; record also downloads every parameter first")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                    help="extra parameter written before arming (repeatable)")
@@ -99,7 +111,9 @@ class Flight:
         v, a = self.v, self.a
         v.wait(lambda: v.heartbeat, 60, "the autopilot's heartbeat")
         v.wait(lambda: v.t_ms > 0, 30, "a timestamped message")
-        for name, (mid, hz) in STREAMS.items():
+        if a.streams == "record":
+            self.download_params()
+        for name, (mid, hz) in (STREAMS_RECORD if a.streams == "record" else STREAMS).items():
             self.truth["streams_requested"][name] = {"requested_hz": hz,
                                                      "ack": v.request_stream(mid, hz)}
         spd, dirn, turb = (self.truth["wind"][k] for k in ("speed_mps", "dir_deg", "turb_mps"))
@@ -112,6 +126,15 @@ class Flight:
             v.set_param(name, value)
         self.truth["sched_loop_rate_hz"] = v.get_param("SCHED_LOOP_RATE")
         self.log(f"set up: {writes}; SCHED_LOOP_RATE {self.truth['sched_loop_rate_hz']}")
+
+    def download_params(self) -> None:
+        """PARAM_REQUEST_LIST, then wait until param_count values arrived (bounded)."""
+        v = self.v
+        v.m.mav.param_request_list_send(v.m.target_system, 1)
+        v.wait(lambda: "PARAM_VALUE" in v.last, 10, "the parameter list")
+        count = v.last["PARAM_VALUE"].param_count
+        v.wait(lambda: len(v.params) >= count, 60, f"{count} parameters")
+        self.log(f"downloaded {len(v.params)} parameters")
 
     def arm_and_take_off(self) -> None:
         v = self.v
@@ -159,6 +182,8 @@ class Flight:
             self.v.sleep_until(t_ms)
             if action == "mode":
                 self.mode(arg)
+                if arg == "GUIDED" and self.a.guided_probe_deg is not None:
+                    self.truth["guided_probe"] = probe_attitude(self.v, self.a.guided_probe_deg)
             elif action == "fault":
                 self.inject(arg)
             else:
@@ -202,6 +227,31 @@ class Flight:
         self.truth["faults"].append(f)
         if min(low) < 2.0:
             raise DriverError(f"ground contact after {name} (min rel alt {min(low):.1f} m)")
+
+
+def probe_attitude(v: Vehicle, roll_deg: float, pitch_deg: float = 5.0,
+                   hold_s: float = 8.0) -> dict:
+    """SET_ATTITUDE_TARGET (attitude only: body rates and thrust ignored, type_mask 0b1000111)
+    at 10 Hz for hold_s; returns the commanded angles and the ATTITUDE / NAV_CONTROLLER_OUTPUT
+    means over the last 3 s (deg)."""
+    from score import quat
+
+    q = quat(math.radians(roll_deg), math.radians(pitch_deg), 0.0)
+    end, nxt, seen = v.t_ms + int(hold_s * 1000), 0, []
+    while v.t_ms < end:
+        if v.t_ms >= nxt:
+            v.m.mav.set_attitude_target_send(v.t_ms, v.m.target_system, 1, 0b1000111, q,
+                                             0, 0, 0, 0.5)
+            nxt = v.t_ms + 100
+        v.pump()
+        att, nav = v.last.get("ATTITUDE"), v.last.get("NAV_CONTROLLER_OUTPUT")
+        if att is not None and nav is not None and v.t_ms > end - 3000:
+            seen.append((math.degrees(att.roll), math.degrees(att.pitch), nav.nav_roll,
+                         nav.nav_pitch))
+    mean = lambda i: round(sum(x[i] for x in seen) / max(1, len(seen)), 2)  # noqa: E731
+    return {"roll_cmd_deg": roll_deg, "pitch_cmd_deg": pitch_deg, "samples": len(seen),
+            "roll_deg": mean(0), "pitch_deg": mean(1), "nav_roll_deg": mean(2),
+            "nav_pitch_deg": mean(3)}
 
 
 def main(argv=None) -> int:

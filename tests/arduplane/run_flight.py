@@ -48,6 +48,9 @@ def parse(argv):
     p.add_argument("--out", required=True, type=Path)
     p.add_argument("--speedup", type=float, default=4.0)
     p.add_argument("--loop-rate", type=int, help="SCHED_LOOP_RATE (Hz) via a --param file")
+    p.add_argument("--link-hz", type=int,
+                   help="debug aid: SERIAL1 (port 5762, second MAVLink instance)'s own stream rates (MAV2_*) from boot, for a companion "
+                        "that cannot yet negotiate its streams; not for the criteria")
     p.add_argument("--airframe")
     p.add_argument("--mode", default="monitor")
     p.add_argument("--set", action="append", default=[], dest="sets")
@@ -63,9 +66,12 @@ def parse(argv):
 def outside(a, argv) -> int:
     a.out.mkdir(parents=True, exist_ok=True)
     cmd = ["unshare", "--net", str(with_arduplane()), "--speedup", f"{a.speedup:g}"]
-    if a.loop_rate:
-        pf = a.out / "loop_rate.parm"
-        pf.write_text(f"SCHED_LOOP_RATE {a.loop_rate}\n")
+    lines = [f"SCHED_LOOP_RATE {a.loop_rate}"] if a.loop_rate else []
+    if a.link_hz:
+        lines += [f"MAV2_{g} {a.link_hz}" for g in ("EXTRA1", "EXTRA2", "RAW_SENS", "RC_CHAN")]
+    if lines:
+        pf = a.out / "extra.parm"
+        pf.write_text("\n".join(lines) + "\n")
         cmd += ["--param", str(pf)]
     cmd += ["--", sys.executable, str(Path(__file__).resolve()), "--inside", *argv]
     sitl = a.out / "sitl"

@@ -52,3 +52,12 @@ def procs(tmp_path):
     mgr = support.Processes(tmp_path)
     yield mgr
     mgr.stop_all()
+
+
+def pytest_configure(config):
+    config.addinivalue_line(
+        "markers", "arduplane: flies ArduPilot's ArduPlane SITL (root, ../shared/tools/arduplane)"
+    )
+    config.addinivalue_line(
+        "markers", "arduplane_criteria: issue 11's acceptance criteria on the live SITL flights"
+    )
