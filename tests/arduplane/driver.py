@@ -51,8 +51,8 @@ STREAMS = {"ATTITUDE": (30, 40.0), "GLOBAL_POSITION_INT": (33, 10.0), "VFR_HUD":
 # --streams record: what a replay of the companion needs, small enough to keep (< 2 MB for a
 # 5 min flight): the fast group at 40 Hz without HIGHRES_IMU (ATTITUDE carries the rates).
 STREAMS_RECORD = {"ATTITUDE": (30, 40.0), "SERVO_OUTPUT_RAW": (36, 40.0), "VFR_HUD": (74, 10.0),
-                  "PID_TUNING": (194, 10.0), "GLOBAL_POSITION_INT": (33, 5.0),
-                  "NAV_CONTROLLER_OUTPUT": (62, 5.0), "EKF_STATUS_REPORT": (193, 2.0),
+                  "PID_TUNING": (194, 5.0), "GLOBAL_POSITION_INT": (33, 4.0),
+                  "NAV_CONTROLLER_OUTPUT": (62, 2.0), "EKF_STATUS_REPORT": (193, 2.0),
                   "SCALED_PRESSURE": (29, 2.0), "SYS_STATUS": (1, 2.0), "SYSTEM_TIME": (2, 2.0)}
 
 
@@ -254,6 +254,19 @@ def probe_attitude(v: Vehicle, roll_deg: float, pitch_deg: float = 5.0,
             "nav_pitch_deg": mean(3)}
 
 
+def ground_contacts(truth: dict) -> dict:
+    """The simulator's "SIM Hit ground" lines after the take-off: before the landing mission
+    they are unwanted contacts (`ground_contact_after_takeoff_time_boot_ms`), the first one
+    after it is the touch-down (`touchdown_time_boot_ms`, None without a landing)."""
+    hits = [x["time_boot_ms"] for x in truth.get("statustext", [])
+            if x["text"].startswith("SIM Hit ground")
+            and x["time_boot_ms"] > (truth.get("takeoff_time_boot_ms") or 0)]
+    land_ms = truth.get("landing_started_time_boot_ms")
+    return {"ground_contact_after_takeoff_time_boot_ms":
+            [t for t in hits if land_ms is None or t < land_ms],
+            "touchdown_time_boot_ms": next((t for t in hits if land_ms and t >= land_ms), None)}
+
+
 def main(argv=None) -> int:
     a = parse_args(argv)
     v = Vehicle(a.connect, a.tlog, a.speed_factor)
@@ -269,8 +282,7 @@ def main(argv=None) -> int:
         flight.truth.setdefault("end_time_boot_ms", v.t_ms)
         status = 1
     flight.truth["statustext"] = [{"time_boot_ms": t, "text": s} for t, s in v.texts]
-    flight.truth["ground_contact_after_takeoff_time_boot_ms"] = [
-        t for t, s in v.texts if s.startswith("SIM Hit ground") and t > (flight.takeoff_ms or 0)]
+    flight.truth.update(ground_contacts(flight.truth))
     with open(a.truth, "w") as fh:
         json.dump(flight.truth, fh, indent=1)
     v.close()

@@ -1,7 +1,7 @@
 """Landing ArduPlane SITL by an AUTO mission (fixed-wing ArduPlane has no QLAND).
 
 Input: a `Vehicle` in flight near home. Output: a dict for the truth file
-(`landing_mission`, `landed_time_boot_ms` (at rest on the ground), `disarmed_time_boot_ms`).
+(`landing_mission`, `landing_started_time_boot_ms`, `landed_time_boot_ms` (at rest on the ground), `disarmed_time_boot_ms`).
 The mission: two approach waypoints on the runway's extended centre line (runway heading
 353 deg at the SITL's home, so the approach comes from the south), then NAV_LAND at home;
 ArduPlane flares at LAND_FLARE_ALT and disarms LAND_DISARMDELAY s after touch-down.
@@ -74,8 +74,8 @@ def land(v, set_mode, log) -> dict:
     items = mission_items()
     upload(v, items)
     v.m.mav.mission_set_current_send(v.m.target_system, 1, 1)
-    set_mode("AUTO")
     start = v.t_ms
+    set_mode("AUTO")
 
     def touched():
         g = v.last.get("GLOBAL_POSITION_INT")
@@ -85,7 +85,8 @@ def land(v, set_mode, log) -> dict:
         return g.time_boot_ms if g.relative_alt < 1500 and speed < 3.0 else None
 
     out = {"landing_mission": [{"cmd": c, "lat": la, "lon": lo, "rel_alt_m": al}
-                               for c, la, lo, al in items[1:]]}
+                               for c, la, lo, al in items[1:]],
+           "landing_started_time_boot_ms": start}
     out["landed_time_boot_ms"] = v.wait(touched, 300, "landed (at rest)")
     log(f"landed at {out['landed_time_boot_ms']} ms")
     v.wait(lambda: not v.armed, 60, "the disarm after landing")

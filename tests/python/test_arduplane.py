@@ -127,11 +127,10 @@ def flights(tmp_path_factory, mavftc_bin, request):
     lines.append(f"total wall time {sum(d['wall_s'] for d in f.done.values()):.0f} s "
                  f"for {len(f.done)} flights at --speedup {SPEEDUP}")
     (f.root / "arduplane_figures.txt").write_text("\n".join(lines) + "\n")
-    tr = request.config.pluginmanager.getplugin("terminalreporter")
-    if tr is not None:
-        tr.write_line("")
-        for line in lines:
-            tr.write_line(line)
+    cap = request.config.pluginmanager.getplugin("capturemanager")
+    if cap is not None:
+        with cap.global_and_fixture_disabled():
+            print("\n" + "\n".join(lines), flush=True)
 
 
 def flown(flights, name: str) -> dict:
@@ -151,6 +150,8 @@ def test_nominal_flight_boot_to_landing(flights, name):
     assert t["armed_time_boot_ms"] > 0 and t["takeoff_time_boot_ms"] > 0
     assert t["landed_time_boot_ms"] - t["takeoff_time_boot_ms"] >= NOMINAL_MIN_S * 1000
     assert t["disarmed_time_boot_ms"] >= t["landed_time_boot_ms"]
+    assert t["touchdown_time_boot_ms"] is not None, "no touch-down seen"
+    assert t["ground_contact_after_takeoff_time_boot_ms"] == [], "ground contact before landing"
     assert t["faults"] == []
 
 
