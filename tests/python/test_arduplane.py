@@ -9,7 +9,8 @@ Markers: every test here is `arduplane` (they need root for `unshare --net` and 
 tools: skipped with the reason otherwise); the issue's acceptance criteria are also
 `arduplane_criteria` (`pytest -m "arduplane and not arduplane_criteria"` checks the driver,
 truth and scoring alone). Environment: `MAVFTC_SHARED` (default `<repo>/../shared`),
-`MAVFTC_BIN`, `MAVFTC_ARDUPLANE_SPEEDUP` (default 8), `MAVFTC_ARDUPLANE_AIRFRAME`.
+`MAVFTC_BIN`, `MAVFTC_ARDUPLANE_SPEEDUP` (default 8), `MAVFTC_ARDUPLANE_AIRFRAME`,
+`MAVFTC_ARDUPLANE_KEEP_BIN` (keep the SITL's DataFlash logs, ~20 MB a flight).
 The figures table (false alarms, detection delay, blame, attitude change, stream rate) is
 printed at the end of the module and written to `arduplane_figures.txt` in the session tmp.
 """
@@ -108,6 +109,9 @@ class Flights:
         wall = time.monotonic() - t0
         truth = _load(out / "truth.json")
         s = _load(out / "score.json")
+        if not os.environ.get("MAVFTC_ARDUPLANE_KEEP_BIN"):  # ~20 MB of DataFlash per flight
+            for b in (out / "sitl" / "logs").glob("*.BIN"):
+                b.unlink()
         return {"name": name, "out": out, "rc": r.returncode, "stderr": r.stderr[-3000:],
                 "truth": truth, "score": s, "wall_s": wall}
 
