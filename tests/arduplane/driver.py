@@ -96,7 +96,8 @@ class Flight:
         self.truth = {"autopilot": "ArduPlane SITL, built-in plane model", "seed": a.seed,
                       "wind": {"speed_mps": spd, "dir_deg": dirn, "turb_mps": turb},
                       "takeoff_target_alt_m": a.takeoff_alt, "streams_requested": {},
-                      "mode_changes": [], "faults": [], "statustext": []}
+                      "mode_changes": [], "faults": [], "statustext": [],
+                      "ground_impact_time_boot_ms": None}
         self.takeoff_ms: int | None = None
 
     def log(self, text: str) -> None:
@@ -158,7 +159,14 @@ class Flight:
         self.truth["takeoff_time_boot_ms"] = self.takeoff_ms
         v.wait(lambda: (v.rel_alt_m() or 0) > 0.9 * self.a.takeoff_alt, 90, "take-off altitude")
         self.log(f"at {v.rel_alt_m():.1f} m")
+        v.listeners.append(self.on_ground_impact)
         self.mode("LOITER")
+
+    def on_ground_impact(self, msg) -> None:
+        """Until the landing: the simulator's "SIM Hit ground" ends the flight (DriverError)."""
+        if msg.get_type() == "STATUSTEXT" and str(msg.text).startswith("SIM Hit ground"):
+            self.truth["ground_impact_time_boot_ms"] = self.v.t_ms
+            raise DriverError(f"ground impact at {self.v.t_ms} ms: {msg.text}")
 
     def after_takeoff_ms(self, s: float) -> int:
         return int(self.takeoff_ms + s * 1000)
@@ -189,6 +197,7 @@ class Flight:
             else:
                 break
         if self.a.land:
+            self.v.listeners.remove(self.on_ground_impact)
             self.truth.update(land(self.v, self.mode, self.log))
         self.truth["end_time_boot_ms"] = self.v.t_ms
 
