@@ -179,6 +179,9 @@ class Flight:
                 steps.append((self.after_takeoff_ms(at), "mode", mode))
         if a.fault != "none":
             lo, hi = (float(x) for x in a.fault_window.split(","))
+            if not 0 <= lo <= hi < a.duration:
+                raise DriverError(f"--fault-window {a.fault_window} must lie within "
+                                  f"[0, --duration {a.duration:g}) s after the take-off")
             drawn = random.Random(a.seed).uniform(lo, hi)
             self.truth["fault_drawn_s_after_takeoff"] = round(drawn, 3)
             steps.append((self.after_takeoff_ms(drawn), "fault", a.fault))
