@@ -91,7 +91,7 @@ pub mod supervisor;
 use control_law::{LawIn, RateLaw};
 use diagnoser::{DiagnoserIn, DiagnoserStage};
 use estimator::{EstimatorIn, SurfaceEstimator};
-use ingest::air::AirData;
+use ingest::air::{AirData, DensitySource};
 use mavftc_core::model::FlightCondition;
 use ingest::{Admitted, GyroIn, Ingest, Observed};
 use output::{Output, OutputIn};
@@ -464,7 +464,7 @@ impl Companion {
     }
 
     /// The flight condition to schedule the model at: the autopilot's airspeed (VFR_HUD),
-    /// density and the sample's specific force, when `companion.airspeed_scheduling` is on
+    /// density (SCALED_PRESSURE, else the airframe's reference) and the sample's specific force, when `companion.airspeed_scheduling` is on
     /// and an airspeed has been received; else None (the model stays at its reference).
     /// Staleness is the phase gate's concern: while the airspeed is stale the gate is closed
     /// and nothing is judged.
@@ -473,9 +473,15 @@ impl Companion {
             return None;
         }
         let air = self.ingest.air_data();
+        // Without a measured density the model keeps the airframe's reference ρ0 (NaN is
+        // the schedule's "use the reference"), not ISA sea level: only the airspeed scales.
+        let density_kg_m3 = match air.density_source {
+            DensitySource::ScaledPressure => air.density_kg_m3,
+            DensitySource::IsaSeaLevel => f64::NAN,
+        };
         Some(FlightCondition {
             airspeed_m_s: air.airspeed_m_s?,
-            density_kg_m3: air.density_kg_m3,
+            density_kg_m3,
             specific_force_m_s2: air.specific_force_m_s2,
         })
     }

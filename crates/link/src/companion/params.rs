@@ -32,8 +32,9 @@ use mavftc_core::params::ParamValue;
 use mavftc_sitl::Airframe;
 use serde::{Deserialize, Serialize};
 
-/// Requests outstanding at once.
-pub const WINDOW: usize = 4;
+/// Requests outstanding at once: one round trip asks for a whole set of SERVOn_FUNCTION
+/// names, and stays below ArduPilot's per-link queue of 20 pending parameter requests.
+pub const WINDOW: usize = 16;
 /// An unanswered request is asked again after this long (s).
 pub const RETRY_S: f64 = 0.5;
 /// Requests per name before it is given up.
