@@ -20,6 +20,7 @@ pub mod build;
 pub mod control;
 pub mod diagnose;
 pub mod estimate;
+pub mod identify;
 pub mod kinematics;
 pub mod model;
 pub mod noise;

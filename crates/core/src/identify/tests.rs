@@ -1,0 +1,198 @@
+//! Synthetic-truth tests: a series flown by a known normalised model (seeded inputs and noise)
+//! must be recovered within 5 %; a series without surface excitation must be refused.
+
+use super::*;
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+
+const TEMPLATE: &str = r#"
+name = "synthetic"
+[normalised]
+reference_airspeed_m_s = 25.0
+reference_density_kg_m3 = 1.225
+rate_damping_per_s = [[-8.0, 0.0, 1.5], [0.0, -6.0, 0.0], [-0.5, 0.0, -2.0]]
+constant_rad_s2 = [0.2, -0.5, 0.1]
+specific_force_rad_s2_per_m_s2 = [[0.3, 0.0], [0.0, 0.15], [-0.4, 0.0]]
+inertia_shape_kg_m2 = [1.0, 1.5, 2.2, 0.1]
+[[surface]]
+name = "aileron"
+accel_rad_s2_per_rad = [40.0, 0.0, -3.0]
+limit_rad = 0.4
+rate_limit_rad_s = 5.0
+lag_s = 0.0
+servo = { channel = 1, min_us = 1100.0, trim_us = 1500.0, max_us = 1900.0, max_deflection_rad = 0.4, reversed = false }
+[[surface]]
+name = "elevator"
+accel_rad_s2_per_rad = [0.0, -30.0, 0.0]
+limit_rad = 0.4
+rate_limit_rad_s = 5.0
+lag_s = 0.0
+servo = { channel = 2, min_us = 1100.0, trim_us = 1500.0, max_us = 1900.0, max_deflection_rad = 0.4, reversed = false }
+[[surface]]
+name = "rudder"
+accel_rad_s2_per_rad = [2.0, 0.0, -15.0]
+limit_rad = 0.4
+rate_limit_rad_s = 5.0
+lag_s = 0.0
+servo = { channel = 4, min_us = 1100.0, trim_us = 1500.0, max_us = 1900.0, max_deflection_rad = 0.4, reversed = false }
+"#;
+
+fn truth() -> Template {
+    Template::from_toml_str(TEMPLATE).unwrap()
+}
+
+/// Fly `model` for `secs` at 1 kHz with a true servo lag, sampled at 40 Hz.
+fn fly(model: &Template, secs: f64, excite: bool, seed: u64) -> Series {
+    let mut rng = StdRng::seed_from_u64(seed);
+    let (dt, every, tau) = (0.001, 25, 0.06);
+    let n = &model.normalised;
+    let mut x = Vec3::zeros();
+    let (mut cmd, mut act) = ([0.0f64; 3], [0.0f64; 3]);
+    let mut next_switch = [0.0f64; 3];
+    let mut s = Series {
+        deflection_rad: vec![Vec::new(); 3],
+        ..Series::default()
+    };
+    let steps = (secs / dt) as usize;
+    for k in 0..steps {
+        let t = k as f64 * dt;
+        for j in 0..3 {
+            if excite && t >= next_switch[j] - 1e-9 {
+                cmd[j] = rng.gen_range(-0.08..0.08);
+                // Switch on the 40 Hz sample grid, as a logged command is seen.
+                next_switch[j] = t + 0.025 * rng.gen_range(12..48) as f64;
+            }
+            act[j] += (1.0 - (-dt / tau).exp()) * (cmd[j] - act[j]);
+        }
+        let v = 25.0 + 4.0 * (0.05 * t).sin();
+        let rho = 1.2;
+        let (s1, s2) = (rho * v / (1.225 * 25.0), rho * v * v / (1.225 * 625.0));
+        let f = Vec3::new(
+            0.0,
+            1.0 * (0.7 * t).sin() + 0.5 * (2.3 * t).cos(),
+            -9.8 + 2.0 * (0.4 * t).sin() + (1.9 * t).cos(),
+        );
+        let mut xd = model.gyro_accel(&x);
+        for i in 0..3 {
+            let d: f64 = (0..3).map(|j| n.rate_damping_per_s[i][j] * x[j]).sum();
+            let b: f64 = (0..3)
+                .map(|j| model.surfaces[j].accel_rad_s2_per_rad[i] * act[j])
+                .sum();
+            let kk = n.specific_force_rad_s2_per_m_s2[i];
+            xd[i] += s2 * (n.constant_rad_s2[i] + b) + s1 * d + kk[0] * f[1] + kk[1] * f[2];
+        }
+        if k % every == 0 {
+            s.time_s.push(t);
+            s.gyro_rad_s
+                .push(x + Vec3::from_fn(|_, _| rng.gen_range(-0.002..0.002)));
+            for j in 0..3 {
+                s.deflection_rad[j].push(cmd[j]);
+            }
+            s.airspeed_m_s.push(v + rng.gen_range(-0.2..0.2));
+            s.density_kg_m3.push(rho);
+            s.specific_force_m_s2
+                .push(f + Vec3::from_fn(|_, _| rng.gen_range(-0.05..0.05)));
+            s.valid.push(true);
+        }
+        x += xd * dt;
+    }
+    s
+}
+
+fn within(got: f64, want: f64, what: &str) {
+    let tol = 0.05 * want.abs().max(0.5);
+    assert!(
+        (got - want).abs() <= tol,
+        "{what}: got {got}, want {want} ± {tol}"
+    );
+}
+
+#[test]
+fn recovers_a_known_model_within_5_percent() {
+    let model = truth();
+    let series = fly(&model, 240.0, true, 7);
+    let mut tpl = model.clone();
+    // Start from a wrong template: the fit must not lean on it.
+    for s in &mut tpl.surfaces {
+        s.accel_rad_s2_per_rad.iter_mut().for_each(|v| *v *= 0.7);
+    }
+    tpl.normalised.rate_damping_per_s[0][0] = -4.0;
+    let id = fit(&series, &tpl, &Options::default()).unwrap();
+    eprintln!("{}", id.table());
+    assert!(id.kept.is_empty(), "{:?}", id.kept);
+    assert!((id.lag_s - 0.06).abs() < 0.021, "lag {}", id.lag_s);
+    let got = &id.airframe;
+    for i in 0..3 {
+        for j in 0..3 {
+            within(
+                got.surfaces[j].accel_rad_s2_per_rad[i],
+                model.surfaces[j].accel_rad_s2_per_rad[i],
+                &format!("B[{i}][{j}]"),
+            );
+            within(
+                got.normalised.rate_damping_per_s[i][j],
+                model.normalised.rate_damping_per_s[i][j],
+                &format!("D[{i}][{j}]"),
+            );
+        }
+        within(
+            got.normalised.constant_rad_s2[i],
+            model.normalised.constant_rad_s2[i],
+            &format!("c0[{i}]"),
+        );
+        assert!(id.axes[i].r2_holdout > 0.9, "{:?}", id.axes[i]);
+    }
+    // The written file reads back as a template with the same values.
+    let back = Template::from_toml_str(&id.to_airframe_toml()).unwrap();
+    within(
+        back.surfaces[0].accel_rad_s2_per_rad[0],
+        got.surfaces[0].accel_rad_s2_per_rad[0],
+        "round trip",
+    );
+    assert!(
+        back.normalised.sigma.is_some() && back.surfaces[2].sigma_accel_rad_s2_per_rad.is_some()
+    );
+}
+
+#[test]
+fn a_log_without_surface_excitation_is_refused_naming_axis_and_manoeuvre() {
+    let model = truth();
+    let series = fly(&model, 120.0, false, 3);
+    let err = fit(&series, &model, &Options::default()).unwrap_err();
+    let msg = err.to_string();
+    assert!(matches!(err, IdentifyError::NotExcited(_)), "{msg}");
+    assert!(
+        msg.contains("roll: aileron not excited") && msg.contains("fly aileron doublets"),
+        "{msg}"
+    );
+    assert!(
+        msg.contains("pitch: elevator not excited") && msg.contains("yaw: rudder not excited"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn collinear_surfaces_keep_the_weaker_from_the_template() {
+    let model = truth();
+    let mut series = fly(&model, 200.0, true, 11);
+    // A mix like ArduPlane's KFF_RDDRMIX: the rudder command is half the aileron's.
+    series.deflection_rad[2] = series.deflection_rad[0].iter().map(|a| 0.5 * a).collect();
+    let id = fit(&series, &model, &Options::default()).unwrap();
+    assert!(
+        id.kept
+            .iter()
+            .any(|k| k.term == "rudder" && k.reason.contains("collinear with aileron")),
+        "{:?}",
+        id.kept
+    );
+}
+
+#[test]
+fn params_reject_an_empty_lag_grid() {
+    let p = IdentifyParams {
+        lag_grid_max_s: 0.0,
+        ..IdentifyParams::default()
+    };
+    assert!(p.validate().is_err());
+    assert_eq!(IdentifyParams::default().lag_grid_s(0.1).len(), 11);
+}
