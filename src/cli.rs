@@ -2,6 +2,7 @@
 //! reproduction's in [`reproduce`]) and calls into the library; nothing numerical happens in
 //! the CLI.
 
+mod identify;
 mod reproduce;
 
 use anyhow::{bail, Context, Result};
@@ -65,6 +66,8 @@ pub enum Command {
     },
     /// Reproduce a paper's experiment.
     Reproduce(ReproduceArgs),
+    /// Identify the normalised angular-acceleration model from a nominal flight log.
+    Identify(identify::IdentifyArgs),
     /// Parameter file tools.
     Config {
         /// Print the documented default parameter file.
@@ -209,6 +212,7 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(mavftc::arena::run_bench_with(&bench.into(), &setup)?)
         }
         Command::Reproduce(a) => reproduce(a),
+        Command::Identify(a) => identify::run(a),
         Command::Config {
             print_default,
             common,

@@ -23,7 +23,7 @@
 
 pub use mavftc_arena::{demo, plot, reproduce};
 pub use mavftc_core::{actuator, airframe, allocate, control, diagnose, estimate, kinematics};
-pub use mavftc_core::{model, noise, params, reference};
+pub use mavftc_core::{identify, model, noise, params, reference};
 pub use mavftc_link as link;
 pub use mavftc_link::config;
 pub use mavftc_sitl as sitl;

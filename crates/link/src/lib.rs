@@ -14,6 +14,7 @@ pub mod companion;
 pub mod config;
 pub mod dialect;
 pub mod frame;
+pub mod identify_input;
 pub mod latency;
 pub mod mapping;
 pub mod run;

@@ -14,7 +14,7 @@
 //! aligned; a centred window adds no delay (offline). On a uniform grid the slope of a
 //! symmetric quadratic fit equals that of a straight line, an average of ẋ with a parabolic
 //! kernel over ±h samples: its gain relative to an ideal differentiator falls to −3 dB at
-//! ≈ 0.59·fs/(2h+1) (h = 3 at 40 Hz: ≈ 3.4 Hz; the unit test below checks it). A window that spans a gap (> 1.5 × the median step between two
+//! ≈ 0.59·fs/(2h+1) (h = 3 at 40 Hz: ≈ 3.4 Hz; the unit test below checks it). A window that spans a gap (> 2.5 × the median step between two
 //! neighbours) or an invalid sample yields no row. Servo lag: first order, exact discretisation
 //! on the actual steps with the command held from one sample to the next (zero-order hold:
 //! a logged command acts from its sample on), started at the first deflection.
@@ -143,7 +143,7 @@ fn integrate(t: &[f64], rows: &[Vec<f64>]) -> Vec<Vec<f64>> {
 /// integral, D[∫φ] ≈ K * φ: the same kernel on both sides of the linear model, so no phase or
 /// gain difference between them at any frequency (up to the trapezoid rule).
 pub fn regressors(s: &Series, tpl: &Template, tau_s: f64, h: usize) -> Regressors {
-    let max_step = 1.5 * median_step(&s.time_s);
+    let max_step = 2.5 * median_step(&s.time_s);
     let (raw, gyro) = raw_rows(s, tpl, tau_s);
     let gyro_rows: Vec<Vec<f64>> = gyro.iter().map(|g| vec![g[0], g[1], g[2]]).collect();
     let (int_rows, int_gyro) = (integrate(&s.time_s, &raw), integrate(&s.time_s, &gyro_rows));

@@ -1,0 +1,177 @@
+//! Flight log → [`Series`] for `mavftc identify`.
+//!
+//! Input: an iterator of `(log_time_us, MavHeader, MavMessage)` in log order (a tlog's receive
+//! time in µs and the decoded frame) and the template (its surfaces' servo channels and
+//! min/trim/max µs). Messages used: HIGHRES_IMU (gyro rad/s, accel m/s², body FRD, stamped
+//! with its `time_usec`), else SCALED_IMU (mrad/s, mG) when no HIGHRES_IMU is in the log;
+//! SERVO_OUTPUT_RAW port 0 (µs, its `time_usec`); VFR_HUD airspeed (m/s); SCALED_PRESSURE
+//! (density ρ = p/(R T), p from `press_abs` hPa, T from `temperature` c°C); HEARTBEAT of
+//! component 1 (armed flag).
+//!
+//! Output: one [`Series`] sample per gyro sample (time s on the vehicle's boot clock),
+//! resampled: servo command = the last SERVO_OUTPUT_RAW at or before the sample (zero-order
+//! hold, as the servo lag model assumes), airspeed, density and armed = the last received
+//! (messages without a vehicle time stamp are placed by their log time minus the latest
+//! log-minus-vehicle offset of the gyro messages). A sample is valid when armed and every input
+//! is present and in range; pwm → rad by [`ServoCalibration::us_to_rad`]. Density defaults to
+//! the template's ρ0 until a SCALED_PRESSURE arrives.
+
+use crate::dialect::MavMessage;
+use mavftc_core::identify::{Series, Template};
+use mavftc_core::Vec3;
+use mavlink_core::MavHeader;
+
+/// Why a log gave no series.
+#[derive(Debug, thiserror::Error)]
+pub enum InputError {
+    #[error("log has no gyro samples (HIGHRES_IMU or SCALED_IMU)")]
+    NoGyro,
+    #[error("log has no SERVO_OUTPUT_RAW")]
+    NoServo,
+}
+
+const R_AIR: f64 = 287.05;
+
+#[derive(Default)]
+struct Collected {
+    imu: Vec<(u64, Vec3, Vec3)>,
+    scaled_imu: Vec<(u64, Vec3, Vec3)>,
+    servo: Vec<(u64, [u16; 16])>,
+    airspeed: Vec<(u64, f64)>,
+    density: Vec<(u64, f64)>,
+    armed: Vec<(u64, bool)>,
+}
+
+fn servo_pwm(m: &crate::dialect::SERVO_OUTPUT_RAW_DATA) -> [u16; 16] {
+    [
+        m.servo1_raw,
+        m.servo2_raw,
+        m.servo3_raw,
+        m.servo4_raw,
+        m.servo5_raw,
+        m.servo6_raw,
+        m.servo7_raw,
+        m.servo8_raw,
+        m.servo9_raw,
+        m.servo10_raw,
+        m.servo11_raw,
+        m.servo12_raw,
+        m.servo13_raw,
+        m.servo14_raw,
+        m.servo15_raw,
+        m.servo16_raw,
+    ]
+}
+
+fn collect<I: IntoIterator<Item = (u64, MavHeader, MavMessage)>>(msgs: I) -> Collected {
+    let mut c = Collected::default();
+    let mut offset: Option<i64> = None;
+    let vt = |log: u64, off: Option<i64>| off.map(|o| (log as i64 - o).max(0) as u64);
+    for (log_us, hdr, msg) in msgs {
+        match msg {
+            MavMessage::HIGHRES_IMU(m) => {
+                offset = Some(log_us as i64 - m.time_usec as i64);
+                let g = Vec3::new(m.xgyro as f64, m.ygyro as f64, m.zgyro as f64);
+                let a = Vec3::new(m.xacc as f64, m.yacc as f64, m.zacc as f64);
+                c.imu.push((m.time_usec, g, a));
+            }
+            MavMessage::SCALED_IMU(m) => {
+                let t = m.time_boot_ms as u64 * 1000;
+                let g = Vec3::new(m.xgyro as f64, m.ygyro as f64, m.zgyro as f64) * 1e-3;
+                let a = Vec3::new(m.xacc as f64, m.yacc as f64, m.zacc as f64) * 9.80665e-3;
+                c.scaled_imu.push((t, g, a));
+            }
+            MavMessage::SERVO_OUTPUT_RAW(m) if m.port == 0 => {
+                c.servo.push((m.time_usec as u64, servo_pwm(&m)))
+            }
+            MavMessage::VFR_HUD(m) => {
+                if let Some(t) = vt(log_us, offset) {
+                    c.airspeed.push((t, m.airspeed as f64));
+                }
+            }
+            MavMessage::SCALED_PRESSURE(m) => {
+                let (p, temp) = (
+                    m.press_abs as f64 * 100.0,
+                    m.temperature as f64 / 100.0 + 273.15,
+                );
+                if let (Some(t), true) = (vt(log_us, offset), temp > 150.0) {
+                    c.density.push((t, p / (R_AIR * temp)));
+                }
+            }
+            MavMessage::HEARTBEAT(m) if hdr.component_id == 1 => {
+                if let Some(t) = vt(log_us, offset) {
+                    let armed = m
+                        .base_mode
+                        .contains(crate::dialect::MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED);
+                    c.armed.push((t, armed));
+                }
+            }
+            _ => {}
+        }
+    }
+    c
+}
+
+/// The last value at or before `t` in a time-sorted list, advancing `i`.
+fn last_at<T: Copy>(v: &[(u64, T)], i: &mut usize, t: u64) -> Option<T> {
+    while *i + 1 < v.len() && v[*i + 1].0 <= t {
+        *i += 1;
+    }
+    v.get(*i).filter(|e| e.0 <= t).map(|e| e.1)
+}
+
+/// Build the identification series of a log; see the module documentation.
+pub fn series_from_messages<I>(msgs: I, template: &Template) -> Result<Series, InputError>
+where
+    I: IntoIterator<Item = (u64, MavHeader, MavMessage)>,
+{
+    let mut c = collect(msgs);
+    let mut imu = if c.imu.is_empty() {
+        std::mem::take(&mut c.scaled_imu)
+    } else {
+        std::mem::take(&mut c.imu)
+    };
+    if imu.is_empty() {
+        return Err(InputError::NoGyro);
+    }
+    if c.servo.is_empty() {
+        return Err(InputError::NoServo);
+    }
+    imu.sort_by_key(|e| e.0);
+    imu.dedup_by_key(|e| e.0);
+    for v in [&mut c.airspeed, &mut c.density] {
+        v.sort_by_key(|e| e.0);
+    }
+    c.servo.sort_by_key(|e| e.0);
+    c.armed.sort_by_key(|e| e.0);
+    let ns = template.surfaces.len();
+    let rho0 = template.normalised.reference_density_kg_m3;
+    let mut s = Series {
+        deflection_rad: vec![Vec::with_capacity(imu.len()); ns],
+        ..Series::default()
+    };
+    let (mut is, mut ia, mut id, mut iarm) = (0, 0, 0, 0);
+    for (t, g, a) in imu {
+        let pwm = last_at(&c.servo, &mut is, t);
+        let v = last_at(&c.airspeed, &mut ia, t);
+        let rho = last_at(&c.density, &mut id, t).unwrap_or(rho0);
+        let armed = last_at(&c.armed, &mut iarm, t).unwrap_or(false);
+        let mut ok = armed && v.is_some_and(|v| v.is_finite()) && (0.3..2.0).contains(&rho);
+        for (j, srf) in template.surfaces.iter().enumerate() {
+            let ch = srf.servo.channel as usize;
+            let d = pwm
+                .and_then(|p| p.get(ch.wrapping_sub(1)).copied())
+                .and_then(|us| srf.servo.us_to_rad(us as f64));
+            ok &= d.is_some();
+            s.deflection_rad[j].push(d.unwrap_or(0.0));
+        }
+        ok &= g.iter().chain(a.iter()).all(|x| x.is_finite());
+        s.time_s.push(t as f64 * 1e-6);
+        s.gyro_rad_s.push(g);
+        s.specific_force_m_s2.push(a);
+        s.airspeed_m_s.push(v.unwrap_or(0.0));
+        s.density_kg_m3.push(rho);
+        s.valid.push(ok);
+    }
+    Ok(s)
+}

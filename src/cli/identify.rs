@@ -1,0 +1,135 @@
+//! `mavftc identify LOG.tlog --airframe TEMPLATE.toml --out AIRFRAME.toml [--json]
+//! [--segment t0:t1] [--set identify.KEY=VALUE]…`: the normalised angular-acceleration model
+//! from a nominal flight log.
+//!
+//! Input: a MAVLink tlog (8-byte big-endian µs receive time + one frame, as MAVProxy and
+//! pymavlink write it), a template airframe in the normalised form. Output: the identified
+//! airframe TOML (uncertainty included), the per-axis fit table on stdout (or the whole
+//! result as JSON with `--json`). `--segment` limits the fit to t0..t1 s of the vehicle's boot
+//! clock. A log without enough excitation is refused with the message naming axis and manoeuvre.
+
+use anyhow::{bail, Context, Result};
+use mavftc::identify::{self, IdentifyParams, Options, Template};
+use mavftc::link::frame::{Frame, FrameParser};
+use mavftc::link::identify_input::series_from_messages;
+use std::path::PathBuf;
+
+#[derive(clap::Args, Debug)]
+pub struct IdentifyArgs {
+    /// MAVLink telemetry log (.tlog) of a nominal flight.
+    pub log: PathBuf,
+    /// Template airframe (normalised form): servo map, fallback values.
+    #[arg(long)]
+    pub airframe: PathBuf,
+    /// Where to write the identified airframe.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print the result as JSON instead of the table.
+    #[arg(long)]
+    pub json: bool,
+    /// Only t0:t1 (s, vehicle boot clock).
+    #[arg(long)]
+    pub segment: Option<String>,
+    /// Override an `[identify]` parameter, e.g. `--set identify.holdout_every=4`.
+    #[arg(long = "set")]
+    pub set: Vec<String>,
+}
+
+/// The frames of a tlog. (Small reader of this command; the shared `link::tlog` reader
+/// replaces it once merged.)
+fn read_tlog(bytes: &[u8], mut out: impl FnMut(u64, Frame)) {
+    let mut parser = FrameParser::new();
+    let mut i = 0;
+    // Each record: 8-byte time stamp, then frame bytes up to the next record; a streaming
+    // parser over the frame bytes alone keeps only the frames, the time is the record's.
+    while i + 8 <= bytes.len() {
+        let mut t = [0u8; 8];
+        t.copy_from_slice(&bytes[i..i + 8]);
+        let time_us = u64::from_be_bytes(t);
+        let start = i + 8;
+        let len = match bytes.get(start) {
+            Some(0xFD) => bytes.get(start + 1).map_or(0, |l| {
+                12 + *l as usize
+                    + if bytes.get(start + 2).is_some_and(|f| f & 1 == 1) {
+                        13
+                    } else {
+                        0
+                    }
+            }),
+            Some(0xFE) => bytes.get(start + 1).map_or(0, |l| 8 + *l as usize),
+            _ => 1,
+        };
+        let end = (start + len).min(bytes.len());
+        parser.push(&bytes[start..end]);
+        while let Some(frame) = parser.next_frame() {
+            out(time_us, frame);
+        }
+        i = end;
+    }
+}
+
+fn options(a: &IdentifyArgs) -> Result<Options> {
+    let mut text = String::new();
+    for s in &a.set {
+        let (k, v) = s
+            .split_once('=')
+            .context("--set wants identify.KEY=VALUE")?;
+        let k = k
+            .strip_prefix("identify.")
+            .context("--set: only identify.* keys here")?;
+        text.push_str(&format!("{k} = {v}\n"));
+    }
+    let params: IdentifyParams = if text.is_empty() {
+        IdentifyParams::default()
+    } else {
+        let mut t: toml::Table = toml::to_string(&IdentifyParams::default())?.parse()?;
+        t.extend(text.parse::<toml::Table>().context("--set value")?);
+        t.try_into().context("--set")?
+    };
+    params.validate()?;
+    let segment_s = match &a.segment {
+        None => None,
+        Some(s) => {
+            let (t0, t1) = s.split_once(':').context("--segment wants t0:t1")?;
+            Some((t0.parse()?, t1.parse()?))
+        }
+    };
+    Ok(Options { params, segment_s })
+}
+
+pub(super) fn run(a: IdentifyArgs) -> Result<()> {
+    let text = std::fs::read_to_string(&a.airframe)
+        .with_context(|| format!("{}", a.airframe.display()))?;
+    let tpl =
+        Template::from_toml_str(&text).with_context(|| format!("{}", a.airframe.display()))?;
+    let opts = options(&a)?;
+    let bytes = std::fs::read(&a.log).with_context(|| format!("{}", a.log.display()))?;
+    let mut msgs = Vec::new();
+    read_tlog(&bytes, |t, (h, m, _)| msgs.push((t, h, m)));
+    if msgs.is_empty() {
+        bail!("{}: no MAVLink frame found", a.log.display());
+    }
+    let msgs_len = msgs.len();
+    let series = series_from_messages(msgs, &tpl)?;
+    let valid = series.valid.iter().filter(|v| **v).count();
+    let vmax = series.airspeed_m_s.iter().copied().fold(0.0, f64::max);
+    eprintln!(
+        "{}: {} frames, {} gyro samples ({valid} valid: armed, servo and airspeed present), max airspeed {vmax:.1} m/s",
+        a.log.display(),
+        msgs_len,
+        series.len()
+    );
+    let id = identify::fit(&series, &tpl, &opts)?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&id)?);
+    } else {
+        print!("{}", id.table());
+    }
+    if let Some(out) = &a.out {
+        let cmd: Vec<String> = std::env::args().collect();
+        let body = format!("# command: {}\n{}", cmd.join(" "), id.to_airframe_toml());
+        std::fs::write(out, body).with_context(|| format!("{}", out.display()))?;
+        eprintln!("wrote {}", out.display());
+    }
+    Ok(())
+}
