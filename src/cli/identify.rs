@@ -30,6 +30,9 @@ pub struct IdentifyArgs {
     /// Only t0:t1 (s, vehicle boot clock).
     #[arg(long)]
     pub segment: Option<String>,
+    /// Also report the identified model's residual RMS on this other log (no refit).
+    #[arg(long)]
+    pub check: Option<PathBuf>,
     /// Override an `[identify]` parameter, e.g. `--set identify.holdout_every=4`.
     #[arg(long = "set")]
     pub set: Vec<String>,
@@ -124,6 +127,20 @@ pub(super) fn run(a: IdentifyArgs) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&id)?);
     } else {
         print!("{}", id.table());
+    }
+    if let Some(other) = &a.check {
+        let bytes = std::fs::read(other).with_context(|| format!("{}", other.display()))?;
+        let mut msgs = Vec::new();
+        read_tlog(&bytes, |t, (h, m, _)| msgs.push((t, h, m)));
+        let s2 = series_from_messages(msgs, &id.airframe)?;
+        let r = identify::residual_rms(&s2, &id.airframe, &opts)?;
+        println!(
+            "cross-flight check on {}: residual RMS roll {:.4}, pitch {:.4}, yaw {:.4} rad/s^2 (all in-flight samples)",
+            other.display(),
+            r[0],
+            r[1],
+            r[2]
+        );
     }
     if let Some(out) = &a.out {
         let cmd: Vec<String> = std::env::args().collect();

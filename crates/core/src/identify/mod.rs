@@ -163,3 +163,35 @@ pub fn fit(
     let split = select::split(&regs, template, options);
     report::assemble(&regs, &split, &plan, template, p, tau)
 }
+
+/// Residual RMS (rad/s², per axis) of `model` — e.g. an identified airframe — on every
+/// in-flight sample of another log (no fitting; the model's own servo lag): the cross-flight
+/// check. NaN on an axis when the log has no in-flight sample.
+pub fn residual_rms(
+    series: &Series,
+    model: &Template,
+    options: &Options,
+) -> Result<[f64; 3], IdentifyError> {
+    series.check(model.surfaces.len())?;
+    let p = &options.params;
+    let lag = model.surfaces.iter().map(|s| s.lag_s).fold(0.0, f64::max);
+    let r = signals::regressors(series, model, lag, p.window_half_samples);
+    let s = select::split(&r, model, options);
+    let rows: Vec<usize> = s.fit.iter().chain(&s.hold).copied().collect();
+    let mut out = [f64::NAN; 3];
+    for (i, o) in out.iter_mut().enumerate() {
+        let sse: f64 = rows
+            .iter()
+            .map(|&k| {
+                let pred: f64 = (0..r.rows[k].len())
+                    .map(|c| select::template_coef(model, i, c) * r.rows[k][c])
+                    .sum();
+                (r.y[k][i] - pred).powi(2)
+            })
+            .sum();
+        if !rows.is_empty() {
+            *o = (sse / rows.len() as f64).sqrt();
+        }
+    }
+    Ok(out)
+}

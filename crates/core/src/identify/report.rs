@@ -139,6 +139,16 @@ fn axis_fit(
     }
 }
 
+/// Name, sigmas and lag of the identified airframe.
+fn finish(af: &mut Template, tpl: &Template, sig: NormalisedSigma, ssig: &[[f64; 3]], tau: f64) {
+    af.name = format!("{} (identified)", tpl.name.trim_end_matches(" (template)"));
+    af.normalised.sigma = Some(sig);
+    for (k, srf) in af.surfaces.iter_mut().enumerate() {
+        srf.sigma_accel_rad_s2_per_rad = Some(ssig[k]);
+        srf.lag_s = tau;
+    }
+}
+
 /// Fit every axis with the plan and collect the report.
 pub fn assemble(
     r: &Regressors,
@@ -198,11 +208,7 @@ pub fn assemble(
             });
         }
     }
-    af.normalised.sigma = Some(sig);
-    for (k, srf) in af.surfaces.iter_mut().enumerate() {
-        srf.sigma_accel_rad_s2_per_rad = Some(ssig[k]);
-        srf.lag_s = tau;
-    }
+    finish(&mut af, tpl, sig, &ssig, tau);
     let kept = plan
         .kept
         .iter()
