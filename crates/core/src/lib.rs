@@ -21,6 +21,7 @@ pub mod channel_map;
 pub mod control;
 pub mod diagnose;
 pub mod estimate;
+pub mod identify;
 pub mod kinematics;
 pub mod model;
 pub mod noise;

@@ -313,20 +313,13 @@ mod tests {
         let mut out = Vec::new();
         assert!(p.tick(0.0, None, &mut out).is_none() && out.is_empty());
         assert!(p.tick(0.1, AP, &mut out).is_none());
-        assert_eq!(
-            names(&out),
-            [
-                "SERVO1_FUNCTION",
-                "SERVO2_FUNCTION",
-                "SERVO3_FUNCTION",
-                "SERVO4_FUNCTION"
-            ]
-        );
+        let first: Vec<String> = (1..=WINDOW).map(|n| format!("SERVO{n}_FUNCTION")).collect();
+        assert_eq!(names(&out), first, "one window of requests at once");
         out.clear();
         p.tick(0.2, AP, &mut out);
         assert!(out.is_empty(), "nothing is due before RETRY_S");
         p.tick(0.7, AP, &mut out);
-        assert_eq!(names(&out).len(), 4, "retried");
+        assert_eq!(names(&out).len(), WINDOW, "retried");
         // The SITL layout: channels 1..5 = 4, 4, 19, 19, 21, the rest 0.
         let f = [4.0, 4.0, 19.0, 19.0, 21.0];
         let mut t = 0.8;

@@ -1,0 +1,126 @@
+//! `mavftc identify LOG.tlog --airframe TEMPLATE.toml --out AIRFRAME.toml [--json]
+//! [--segment t0:t1] [--set identify.KEY=VALUE]…`: the normalised angular-acceleration model
+//! from a nominal flight log.
+//!
+//! Input: a MAVLink tlog (8-byte big-endian µs receive time + one frame, as MAVProxy and
+//! pymavlink write it), a template airframe in the normalised form. Output: the identified
+//! airframe TOML (uncertainty included), the per-axis fit table on stdout (or the whole
+//! result as JSON with `--json`). `--segment` limits the fit to t0..t1 s of the vehicle's boot
+//! clock. A log without enough excitation is refused with the message naming axis and manoeuvre.
+
+use anyhow::{bail, Context, Result};
+use mavftc::identify::{self, IdentifyParams, Options, Template};
+use mavftc::link::identify_input::series_from_messages;
+use mavftc::link::tlog::{TlogMessage, TlogReader};
+use std::path::PathBuf;
+
+#[derive(clap::Args, Debug)]
+pub struct IdentifyArgs {
+    /// MAVLink telemetry log (.tlog) of a nominal flight.
+    pub log: PathBuf,
+    /// Template airframe (normalised form): servo map, fallback values.
+    #[arg(long)]
+    pub airframe: PathBuf,
+    /// Where to write the identified airframe.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print the result as JSON instead of the table.
+    #[arg(long)]
+    pub json: bool,
+    /// Only t0:t1 (s, vehicle boot clock).
+    #[arg(long)]
+    pub segment: Option<String>,
+    /// Also report the identified model's residual RMS on this other log (no refit).
+    #[arg(long)]
+    pub check: Option<PathBuf>,
+    /// Override an `[identify]` parameter, e.g. `--set identify.holdout_every=4`.
+    #[arg(long = "set")]
+    pub set: Vec<String>,
+}
+
+/// The decoded messages of a tlog, with their record times (µs), through the shared reader
+/// (`link::tlog`: it resynchronises past bad records and counts what it skipped).
+fn read_tlog(path: &std::path::Path) -> Result<Vec<TlogMessage>> {
+    let reader = TlogReader::open(path).with_context(|| format!("{}", path.display()))?;
+    Ok(reader.collect())
+}
+
+fn options(a: &IdentifyArgs) -> Result<Options> {
+    let mut text = String::new();
+    for s in &a.set {
+        let (k, v) = s
+            .split_once('=')
+            .context("--set wants identify.KEY=VALUE")?;
+        let k = k
+            .strip_prefix("identify.")
+            .context("--set: only identify.* keys here")?;
+        text.push_str(&format!("{k} = {v}\n"));
+    }
+    let params: IdentifyParams = if text.is_empty() {
+        IdentifyParams::default()
+    } else {
+        let mut t: toml::Table = toml::to_string(&IdentifyParams::default())?.parse()?;
+        t.extend(text.parse::<toml::Table>().context("--set value")?);
+        t.try_into().context("--set")?
+    };
+    params.validate()?;
+    let segment_s = match &a.segment {
+        None => None,
+        Some(s) => {
+            let (t0, t1) = s.split_once(':').context("--segment wants t0:t1")?;
+            Some((t0.parse()?, t1.parse()?))
+        }
+    };
+    Ok(Options { params, segment_s })
+}
+
+pub(super) fn run(a: IdentifyArgs) -> Result<()> {
+    let text = std::fs::read_to_string(&a.airframe)
+        .with_context(|| format!("{}", a.airframe.display()))?;
+    let tpl =
+        Template::from_toml_str(&text).with_context(|| format!("{}", a.airframe.display()))?;
+    let opts = options(&a)?;
+    let msgs = read_tlog(&a.log)?;
+    if msgs.is_empty() {
+        bail!("{}: no MAVLink frame found", a.log.display());
+    }
+    let msgs_len = msgs.len();
+    let series =
+        series_from_messages(msgs.into_iter().map(|m| (m.time_us, m.header, m.msg)), &tpl)?;
+    let valid = series.valid.iter().filter(|v| **v).count();
+    let vmax = series.airspeed_m_s.iter().copied().fold(0.0, f64::max);
+    eprintln!(
+        "{}: {} frames, {} gyro samples ({valid} valid: armed, servo and airspeed present), max airspeed {vmax:.1} m/s",
+        a.log.display(),
+        msgs_len,
+        series.len()
+    );
+    let id = identify::fit(&series, &tpl, &opts)?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&id)?);
+    } else {
+        print!("{}", id.table());
+    }
+    if let Some(other) = &a.check {
+        let msgs = read_tlog(other)?;
+        let s2 = series_from_messages(
+            msgs.into_iter().map(|m| (m.time_us, m.header, m.msg)),
+            &id.airframe,
+        )?;
+        let r = identify::residual_rms(&s2, &id.airframe, &opts)?;
+        println!(
+            "cross-flight check on {}: residual RMS roll {:.4}, pitch {:.4}, yaw {:.4} rad/s^2 (all in-flight samples)",
+            other.display(),
+            r[0],
+            r[1],
+            r[2]
+        );
+    }
+    if let Some(out) = &a.out {
+        let cmd: Vec<String> = std::env::args().collect();
+        let body = format!("# command: {}\n{}", cmd.join(" "), id.to_airframe_toml());
+        std::fs::write(out, body).with_context(|| format!("{}", out.display()))?;
+        eprintln!("wrote {}", out.display());
+    }
+    Ok(())
+}
