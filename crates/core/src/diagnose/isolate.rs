@@ -39,10 +39,23 @@
 //! residual is below `loe_ratio` × the stuck fit's (a near-constant command fits both; stuck is
 //! preferred); a stuck angle within `float_tol_rad` of 0, or η ≈ 0, is float; beyond
 //! `hardover_frac` × limit it is hard-over.
+//!
+//! Gyro-bias hypotheses (one per gyro axis, [`gyro_bias`]): when the diagnoser passes the
+//! signature columns of a gyro bias ([`Isolator::set_gyro_columns`], from
+//! [`bias_signature_columns`]) and `isolation_gyro` is on, [`Isolator::gyro_verdict`] names a
+//! gyro axis when it explains clearly more than the best surface *and* that surface still
+//! works; [`Isolator::verdict`] stays the surface-only verdict.
+
+mod gyro_bias;
+
+pub use gyro_bias::{
+    bias_signature_columns, GyroVerdict, EXCITATION_MIN, GYRO_RES_RATIO, WORKS_TOL,
+};
 
 use super::params::DiagnosisParams;
 use super::FaultClass;
-use crate::{Effectiveness, SurfaceVec, Vec3, MAX_SURFACES};
+use crate::{Effectiveness, Mat3, SurfaceVec, Vec3, MAX_SURFACES};
+use gyro_bias::GyroSums;
 use nalgebra::Matrix3;
 
 /// Fixed-direction bar: least fraction of the signature's energy the best surface explains.
@@ -92,6 +105,11 @@ pub struct Isolator {
     /// Exponentially weighted scatter matrix Σ s sᵀ.
     ss: Matrix3<f64>,
     sums: [Sums; MAX_SURFACES],
+    /// Whether the gyro-bias hypotheses compete (`isolation_gyro`).
+    gyro_on: bool,
+    /// Signature columns of a gyro bias for the next sample (zero: no gyro evidence).
+    gyro_cols: Mat3,
+    gyro: GyroSums,
 }
 
 impl Isolator {
@@ -123,7 +141,17 @@ impl Isolator {
             ff: 0.0,
             ss: Matrix3::zeros(),
             sums: [Sums::default(); MAX_SURFACES],
+            gyro_on: p.isolation_gyro,
+            gyro_cols: Mat3::zeros(),
+            gyro: GyroSums::default(),
         }
+    }
+
+    /// The signature columns of a gyro bias (rad/s² per rad/s, column i for gyro axis i, see
+    /// [`bias_signature_columns`]) that the following [`Self::push`]es use; zero (the
+    /// default) keeps the gyro hypotheses out.
+    pub fn set_gyro_columns(&mut self, cols: &Mat3) {
+        self.gyro_cols = *cols;
     }
 
     /// Start a new window.
@@ -132,6 +160,7 @@ impl Isolator {
         self.ff = 0.0;
         self.ss = Matrix3::zeros();
         self.sums = [Sums::default(); MAX_SURFACES];
+        self.gyro = GyroSums::default();
     }
 
     /// Add one sample (`dt_s` > 0 weights it; the window forgets with `exp(−dt/T)`).
@@ -140,6 +169,7 @@ impl Isolator {
         self.n = self.n * w + 1.0;
         self.ff = self.ff * w + s.norm_squared();
         self.ss = self.ss * w + s * s.transpose();
+        self.gyro.push(&self.gyro_cols, s, w);
         for j in 0..self.n_surf {
             let bs = self.b.column(j).dot(s);
             let d = delta_cmd_rad[j];
@@ -170,9 +200,8 @@ impl Isolator {
         ((res_stuck.max(0.0), c), (res_loe.max(0.0), eta))
     }
 
-    /// The best single-surface explanation, if one explains at least `isolation_fit`.
-    /// `None` means "not attributable to one surface" (or no data yet).
-    pub fn verdict(&self) -> Option<Verdict> {
+    /// The best-fitting surface hypothesis, whatever its fit (no data: `None`).
+    fn best_surface(&self) -> Option<Verdict> {
         if self.n < 1.0 || self.ff <= 0.0 {
             return None;
         }
@@ -205,7 +234,13 @@ impl Isolator {
                 });
             }
         }
-        let best = best?;
+        best
+    }
+
+    /// The best single-surface explanation, if one explains at least `isolation_fit`.
+    /// `None` means "not attributable to one surface" (or no data yet).
+    pub fn verdict(&self) -> Option<Verdict> {
+        let best = self.best_surface()?;
         if best.fit >= self.fit_min {
             return Some(best);
         }
@@ -216,6 +251,39 @@ impl Isolator {
         let col = self.b.column(best.surface);
         let cos = (col.dot(&axis) / col.norm()).abs();
         (share >= RANK1_MIN && cos >= DIRECTION_COS_MIN).then_some(best)
+    }
+
+    /// A gyro axis, when the gyro hypotheses are on and the decision rule of [`gyro_bias`]
+    /// picks one over the best surface: the axis explains at least `isolation_fit`, leaves
+    /// unexplained less than [`GYRO_RES_RATIO`] of what that surface leaves, and that surface
+    /// still works (its
+    /// incremental effectiveness, measurable under [`EXCITATION_MIN`], within [`WORKS_TOL`]
+    /// of 1). `None` otherwise: the surface verdict stands.
+    pub fn gyro_verdict(&self) -> Option<GyroVerdict> {
+        if !self.gyro_on || self.n < 1.0 || self.ff <= 0.0 {
+            return None;
+        }
+        let g = self.gyro.best(self.ff).filter(|g| g.fit >= self.fit_min)?;
+        // The competitor is the surface verdict in force; without one (no surface passes
+        // its bars) the gyro axis stands alone.
+        let Some(v) = self.verdict() else {
+            return Some(g);
+        };
+        let q = &self.sums[v.surface];
+        let works = gyro_bias::incremental_slope(
+            self.n,
+            self.ff,
+            self.bb[v.surface],
+            q.fb,
+            q.fbd,
+            q.d,
+            q.dd,
+        )
+        .is_some_and(|kappa| kappa.abs() <= WORKS_TOL);
+        // Unexplained energies (fractions of Σ‖s‖²); the surface's must be measurable.
+        let (res_g, res_s) = (1.0 - g.fit, 1.0 - v.fit);
+        let clearly_more = res_s > 1e-9 && res_g < GYRO_RES_RATIO * res_s;
+        (clearly_more && works).then_some(g)
     }
 
     /// Share of the scatter's trace on its principal axis, and that axis (unit).
@@ -256,16 +324,95 @@ mod tests {
         u
     }
 
+    /// Measured rates of the manoeuvre (rad/s).
+    fn rates(t: f64) -> Vec3 {
+        Vec3::new(0.4 * (3.0 * t).cos(), 0.1 * (2.1 * t).sin(), 0.05)
+    }
+
+    /// A surface fault on `surface` (actual position `actual(t, δ_cmd)`), with the gyro
+    /// hypotheses competing; every surface verdict must leave the gyro out.
     fn run(surface: usize, actual: impl Fn(f64, f64) -> f64) -> Option<Verdict> {
         let (b, mut iso) = setup();
+        let m = ControlModel::from_airframe(&Airframe::cao2019());
         let dt = 1e-3;
         for k in 0..300 {
             let t = k as f64 * dt;
             let u = cmd(t);
             let s: Vec3 = b.column(surface) * (actual(t, u[surface]) - u[surface]);
+            iso.set_gyro_columns(&bias_signature_columns(&m, &rates(t)));
             iso.push(&s, &u, dt);
         }
+        assert_eq!(iso.gyro_verdict(), None, "surface {surface}");
         iso.verdict()
+    }
+
+    /// A gyro bias `b` (rad/s) on `axis` under the manoeuvre: s = −J(y) e_axis b.
+    fn gyro_run(
+        axis: usize,
+        b: f64,
+        p: &DiagnosisParams,
+    ) -> (Option<GyroVerdict>, Option<Verdict>) {
+        let m = ControlModel::from_airframe(&Airframe::cao2019());
+        let mut iso = Isolator::new(m.b(), 5, &[0.4363; 5], p);
+        for k in 0..300 {
+            let t = k as f64 * 1e-3;
+            let cols = bias_signature_columns(&m, &rates(t));
+            iso.set_gyro_columns(&cols);
+            // Every surface's command moves within the window (the rudder's of `cmd` hardly
+            // does in 0.3 s, and a surface whose command does not move keeps the verdict).
+            let mut u = cmd(t);
+            u[4] = 0.04 * (30.0 * t).sin();
+            iso.push(&(cols.column(axis) * b), &u, 1e-3);
+        }
+        (iso.gyro_verdict(), iso.verdict())
+    }
+
+    #[test]
+    fn a_constant_bias_signature_under_moving_commands_is_the_gyro() {
+        for axis in 0..3 {
+            let (g, _) = gyro_run(axis, 0.1, &DiagnosisParams::default());
+            let g = g.unwrap_or_else(|| {
+                panic!(
+                    "axis {axis}: no gyro verdict, surface {:?}",
+                    gyro_run(axis, 0.1, &DiagnosisParams::default()).1
+                )
+            });
+            assert_eq!(g.axis, axis, "{g:?}");
+            assert!((g.bias_rad_s - 0.1).abs() < 1e-9, "{g:?}");
+            assert!(g.fit > 0.999, "{g:?}");
+        }
+    }
+
+    #[test]
+    fn the_gyro_hypotheses_can_be_switched_off() {
+        let p = DiagnosisParams {
+            isolation_gyro: false,
+            ..Default::default()
+        };
+        assert_eq!(gyro_run(0, 0.1, &p).0, None);
+    }
+
+    #[test]
+    fn a_stuck_aileron_is_the_aileron_not_the_gyro() {
+        // Stuck near trim: its signature is mostly roll, like a roll-gyro bias's.
+        let v = run(0, |_, _| 0.08).expect("isolated");
+        assert_eq!((v.surface, v.class), (0, FaultClass::Stuck), "{v:?}");
+    }
+
+    #[test]
+    fn without_command_motion_the_surface_keeps_the_verdict() {
+        // A float of a surface held at a constant deflection looks like a constant moment:
+        // nothing says the surface still works, so the gyro is not blamed.
+        let (b, mut iso) = setup();
+        let m = ControlModel::from_airframe(&Airframe::cao2019());
+        let mut u = SurfaceVec::zeros();
+        u[4] = 0.1;
+        for _ in 0..300 {
+            iso.set_gyro_columns(&bias_signature_columns(&m, &Vec3::zeros()));
+            iso.push(&(b.column(4) * -0.1), &u, 1e-3);
+        }
+        assert_eq!(iso.gyro_verdict(), None);
+        assert_eq!(iso.verdict().map(|v| v.surface), Some(4));
     }
 
     #[test]

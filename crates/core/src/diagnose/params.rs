@@ -127,6 +127,9 @@ crate::param_set! {
         /// A lower bar applies to a signature of fixed direction: see `diagnose::isolate`.
         isolation_fit: f64 = 0.8, "-", [0.0, 1.0],
             "least fraction of the fault-signature energy one surface must explain";
+        /// The decision rule and its thresholds: `diagnose::isolate` (gyro_bias).
+        isolation_gyro: bool = true, "bool", [0, 1],
+            "gyro-bias hypotheses in the isolator: a gyro axis is blamed when −J(y) e_i b explains the residual clearly better than any surface and that surface still follows its commands (for attitude sources that integrate the gyro)";
         float_tol_rad: f64 = 0.03, "rad", [0.0, 1.0],
             "reconstructed stuck angle within this of 0 is reported as float";
         hardover_frac: f64 = 0.9, "-", [0.0, 1.0],

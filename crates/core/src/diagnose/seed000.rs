@@ -21,7 +21,9 @@
 //!    more than they carry new evidence.
 //! 4. Gyro: with attitude, the [`GyroMonitor`] compares the gyro with the attitude's rates; a
 //!    gyro detection takes precedence (a gyro bias b also shows in f̂ as ≈ −A(y) b). Without
-//!    attitude gyro faults are not isolable by this detector (see [`super::gyro`]).
+//!    attitude (or with one that integrates the gyro, which the monitor cannot see through) a
+//!    gyro bias is isolated from the residual by the isolator's gyro hypotheses
+//!    (`isolation_gyro`, see [`super::isolate`]).
 //!
 //! Flags: ACTUATOR | STUCK/HARDOVER/FLOAT/LOSS_OF_EFFECTIVENESS for an isolated surface,
 //! ADDITIVE for an unattributed moment fault, GYRO | GYRO_BIAS/GYRO_DRIFT for a gyro axis.
@@ -29,7 +31,7 @@
 use super::debounce::{held_for, latch};
 use super::gyro::{GyroMonitor, GyroOut};
 use super::indicator::FaultIndicator;
-use super::isolate::Isolator;
+use super::isolate::{bias_signature_columns, GyroVerdict, Isolator};
 use super::params::{DetectorKind, DiagnosisParams, DiagnosisParamsError, TIME_EPS_S};
 use super::residual::{ball_radius, ModelTerms, ResidualDetector};
 use super::{flags, Diagnoser, Diagnosis, DiagnosisInput, Element, FaultClass};
@@ -183,6 +185,10 @@ impl Seed000Diagnoser {
     /// A detection attributed to the isolator's surface verdict, or, without one (or while a
     /// gyro excursion is pending), to an unknown element as an additive fault.
     fn attribute(&self, out: &mut Diagnosis, gyro_pending: bool) {
+        if let Some(g) = self.isolator.gyro_verdict().filter(|_| !gyro_pending) {
+            residual_gyro_fault(out, &g);
+            return;
+        }
         match self.isolator.verdict().filter(|_| !gyro_pending) {
             Some(v) => {
                 out.element = Some(Element::Surface(v.surface));
@@ -233,6 +239,15 @@ fn gyro_fault(mut out: Diagnosis, g: &GyroOut) -> Diagnosis {
     out
 }
 
+/// A gyro bias isolated from the model residual (the isolator's gyro hypotheses).
+fn residual_gyro_fault(out: &mut Diagnosis, g: &GyroVerdict) {
+    out.element = Some(Element::Gyro(g.axis));
+    out.class = Some(FaultClass::GyroBias);
+    out.flags = flags::GYRO | flags::GYRO_BIAS;
+    out.magnitude = g.bias_rad_s;
+    out.gyro_bias_rad_s[g.axis] = g.bias_rad_s;
+}
+
 fn surface_flags(class: FaultClass) -> u32 {
     flags::ACTUATOR
         | match class {
@@ -275,6 +290,9 @@ impl Diagnoser for Seed000Diagnoser {
             return Diagnosis::default();
         }
         let (above, detected, residual_norm, threshold) = self.detect(est, dt_s);
+        // The gyro-bias hypotheses of the isolator, at the measured rate.
+        self.isolator
+            .set_gyro_columns(&bias_signature_columns(&self.model, &y));
         self.track_excursion(above || detected, &u, dt_s);
         let g = input.attitude_rad.map(|e| self.gyro.step(&y, &e, dt_s));
 
