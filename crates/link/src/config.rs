@@ -98,6 +98,8 @@ mavftc_core::param_set! {
             "after start or an estimator reset, diagnosis waits this long for the observers to converge";
         min_airspeed_m_s: f64 = 8.0, "m/s", [0, 100],
             "flight-phase gate: the detector judges only at a VFR_HUD airspeed of at least this (and never without VFR_HUD); 0 = no airspeed check. 8 m/s is below the stall speed of small fixed wings (10-15 m/s) and above a taxi or a carried aircraft";
+        gyro_check_autopilot_attitude: bool = false, "bool", [0, 1],
+            "also compare the gyro with the ATTITUDE of an ArduPilot or PX4 autopilot (their EKF integrates the same gyro, so a bias is hidden and the skew between the two 25-50 Hz streams raises false alarms); the built-in SITL's attitude, independent of its gyro, is always used";
         airspeed_scheduling: bool = true, "bool", [0, 1],
             "schedule the observer's and diagnoser's model at the autopilot's VFR_HUD airspeed, the air density (SCALED_PRESSURE, else ISA sea level) and the sample's specific force: damping ∝ ρV, control and constant moments ∝ ρV² about the airframe's reference V0, ρ0 (off: the model stays at V0, ρ0)";
         phase_settle_s: f64 = 5.0, "s", [0, 120],

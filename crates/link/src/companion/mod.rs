@@ -204,6 +204,8 @@ pub struct Companion {
     params: ParamsStage,
     /// `companion.airspeed_scheduling`.
     airspeed_scheduling: bool,
+    /// `companion.gyro_check_autopilot_attitude`.
+    gyro_check_autopilot_attitude: bool,
     /// The latest results of the stages, for the periodic reports.
     latest: Snapshot,
 }
@@ -227,6 +229,7 @@ impl Companion {
             ),
             reports: Reports::new(airframe, &cfg.companion),
             airspeed_scheduling: cfg.companion.airspeed_scheduling,
+            gyro_check_autopilot_attitude: cfg.companion.gyro_check_autopilot_attitude,
             latest: Snapshot::default(),
         })
     }
@@ -486,6 +489,16 @@ impl Companion {
         })
     }
 
+    /// Whether the autopilot's attitude may be held against its gyro: the built-in SITL's is
+    /// independent of it; an ArduPilot or PX4 EKF integrates the same gyro, so only with
+    /// `companion.gyro_check_autopilot_attitude`.
+    fn attitude_independent(&self) -> bool {
+        match self.ingest.autopilot() {
+            Some((_, _, AutopilotKind::MavftcSitl)) => true,
+            _ => self.gyro_check_autopilot_attitude,
+        }
+    }
+
     /// The flight-phase gate's restart and change (see the module doc).
     fn on_gate(&mut self, now_s: f64, gate: PhaseOut, out: &mut Vec<MavMessage>) {
         if gate.restart {
@@ -527,7 +540,7 @@ impl Companion {
             est,
             y,
             u,
-            attitude: aligned.attitude,
+            attitude: aligned.attitude.filter(|_| self.attitude_independent()),
             attitude_stale: aligned.attitude_stale,
             judge: self.phase.open(),
         };
