@@ -21,6 +21,14 @@
 //! them to `out` (at once, so the order in `out` is the order of the steps). Results flow
 //! between stages only through [`Companion`], which holds the latest ones for the reports.
 //!
+//! # Where the composition lives
+//!
+//! [`Companion`] (this file) holds the stages and answers the accessors; its steps are split
+//! by concern: `routing.rs` routes the messages that are not gyro samples and the link events
+//! (and holds the STATUSTEXT helper), `gyro_path.rs` walks one admitted gyro sample through
+//! the stages below, `tick.rs` does the periodic work; `counters.rs` holds the summary's
+//! [`Counters`].
+//!
 //! # One gyro sample through the stages
 //!
 //! 1. [`ingest`] (`ingest.rs`): messages other than gyro samples update the latest servo
@@ -69,38 +77,40 @@
 //! FTC_STATUS / FTC_ACTUATOR_HEALTH / FTC_SENSOR_HEALTH / FTC_CONTROL / NAMED_VALUE_FLOAT
 //! reports at `status_rate_hz` ([`reports`]).
 
-use super::dialect::MavMessage;
-use super::mapping::{AutopilotKind, Inbound};
-use super::transport::LinkEvent;
+use super::mapping::AutopilotKind;
 use crate::config::Config;
 use mavftc_core::build::BuildError;
 use mavftc_core::diagnose::supervisor::SupervisorState;
 use mavftc_sitl::{Airframe, Vec3};
 
 pub mod control_law;
+mod counters;
 pub mod diagnoser;
 pub mod estimator;
+mod gyro_path;
 pub mod ingest;
 pub mod output;
 pub mod params;
 pub mod phase;
 pub mod reference;
 pub mod reports;
+mod routing;
 pub mod supervisor;
+mod tick;
 
-use control_law::{LawIn, RateLaw};
-use diagnoser::{DiagnoserIn, DiagnoserStage};
-use estimator::{EstimatorIn, SurfaceEstimator};
+use control_law::RateLaw;
+use diagnoser::DiagnoserStage;
+use estimator::SurfaceEstimator;
 use ingest::air::AirData;
-use mavftc_core::model::FlightCondition;
-use ingest::{Admitted, GyroIn, Ingest, Observed};
-use output::{Output, OutputIn};
-use params::{MapOutcome, ParamsStage};
-use phase::{Change, Closed, PhaseGate, PhaseOut};
-use reference::{MonitorSource, ReferenceIn, ReferenceStage, REFERENCE_MAX_AGE_S};
-use reports::{ReportIn, Reports, Snapshot};
-use supervisor::{SupervisorIn, SupervisorStage};
+use ingest::Ingest;
+use output::Output;
+use params::ParamsStage;
+use phase::{Closed, PhaseGate};
+use reference::{MonitorSource, ReferenceStage};
+use reports::{Reports, Snapshot};
+use supervisor::SupervisorStage;
 
+pub use counters::Counters;
 pub use reports::{describe, Detection, Event, MAX_DETECTIONS};
 
 /// The explicit time of one step: no stage reads a clock.
@@ -139,48 +149,6 @@ pub enum OutputMode {
     /// Attitude quaternion setpoints (ArduPlane GUIDED ignores body rates).
     Attitude,
 }
-
-/// Counters for the summary.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
-pub struct Counters {
-    pub gyro_samples: u64,
-    pub before_heartbeat: u64,
-    pub duplicates: u64,
-    pub out_of_order: u64,
-    pub gap_resets: u64,
-    pub rejected_values: u64,
-    /// Telemetry from another sender than the autopilot once pinned (the sum of the next two).
-    pub wrong_target: u64,
-    /// ... from another system.
-    pub wrong_system: u64,
-    /// ... from the autopilot's system but another component.
-    pub wrong_component: u64,
-    /// Vehicle heartbeats of a sender that is not (cannot become) the autopilot.
-    pub foreign_heartbeats: u64,
-    /// Candidate autopilots released for want of gyro telemetry within `pin_confirm_s`.
-    pub candidates_released: u64,
-    /// Gyro samples whose servo outputs were older than `max_sample_age_s` (estimator held).
-    pub stale_servo: u64,
-    /// Gyro samples whose attitude was older than `max_sample_age_s` (diagnosis held).
-    pub stale_attitude: u64,
-    pub superseded_source: u64,
-    pub setpoints_sent: u64,
-    pub status_sent: u64,
-    pub statustext_sent: u64,
-    pub telemetry_losses: u64,
-    pub faults_declared: u64,
-    pub interval_acks_accepted: u64,
-    pub interval_acks_refused: u64,
-    /// Streams granted / given up (refused at every rate down to the floor, or never ACKed).
-    pub streams_granted: u64,
-    pub streams_given_up: u64,
-    /// Granted interval of the fast / slow stream group (µs; 0 = not granted yet).
-    pub stream_fast_interval_us: u64,
-    pub stream_slow_interval_us: u64,
-    /// STATUSTEXTs held back as repeats (counted, summarised once per window).
-    pub statustext_suppressed: u64,
-}
-
 /// Why a companion could not be built from its configuration.
 #[derive(Debug, thiserror::Error)]
 pub enum CompanionError {
@@ -324,270 +292,6 @@ impl Companion {
     /// Whether setpoints may be sent now (fresh telemetry, output mode active).
     pub fn sending(&self) -> bool {
         self.mode != OutputMode::Monitor && !self.ingest.stale()
-    }
-
-    /// Handle one message from system `sys`, component `comp`.
-    pub fn on_message(
-        &mut self,
-        now_s: f64,
-        sys: u8,
-        comp: u8,
-        msg: &Inbound,
-        out: &mut Vec<MavMessage>,
-    ) {
-        self.reports.start(now_s);
-        if let Inbound::ParamValue {
-            name,
-            value,
-            param_type,
-            ..
-        } = msg
-        {
-            if self.params.asking() == Some((sys, comp)) {
-                self.params.on_value(name, *value, *param_type);
-            }
-        }
-        match self.ingest.observe(now_s, sys, comp, msg) {
-            Observed::Nothing => {}
-            Observed::Notice(severity, text) => self.say(now_s, severity, text, out),
-            Observed::Gyro(g) => self.on_gyro(now_s, &g, out),
-        }
-    }
-
-    /// A change of the link's connection, from the transport: a loss goes to the event log
-    /// (nothing can be said on a lost link); a recovery is said by STATUSTEXT, which goes out
-    /// on the restored link. Telemetry staleness is still judged by `on_tick`.
-    pub fn on_link_event(&mut self, now_s: f64, event: &LinkEvent, out: &mut Vec<MavMessage>) {
-        self.reports.start(now_s);
-        let sample_t_s = self.ingest.last_sample_us().map(|t| t as f64 * 1e-6);
-        match event {
-            LinkEvent::Lost { reason } => {
-                let text = format!("mavftc: link lost ({reason})");
-                self.reports.note(now_s, sample_t_s, text);
-            }
-            LinkEvent::Restored { down_s, attempts } => {
-                let text = format!("mavftc: link back after {down_s:.1} s ({attempts} tries)");
-                self.say(now_s, 5, text, out);
-            }
-        }
-    }
-
-    /// Periodic work: heartbeat, stream requests, staleness, reports.
-    pub fn on_tick(&mut self, now_s: f64, out: &mut Vec<MavMessage>) {
-        self.reports.start(now_s);
-        self.reports.heartbeat(now_s, out);
-        if let Some(o) = self.ingest.request_streams(now_s, out) {
-            self.say(now_s, o.severity, o.text, out);
-            if !o.detail.is_empty() {
-                self.reports.note(now_s, None, o.detail);
-            }
-        }
-        if let Some(outcome) = self.params.tick(now_s, self.ingest.autopilot(), out) {
-            self.on_channel_map(now_s, outcome, out);
-        }
-        if let Some((severity, text)) = self.ingest.check_stale(now_s, self.mode) {
-            let sample_t_s = self.ingest.last_sample_us().map(|t| t as f64 * 1e-6);
-            self.reports
-                .telemetry(now_s, sample_t_s, reports::Telemetry::Lost, severity, text);
-        }
-        self.reports.flush_repeats(now_s);
-        self.reports.drain_into(out);
-        if self.reports.status_due(now_s) && self.ingest.last_sample_us().is_some() {
-            self.latest.stale = self.ingest.stale();
-            self.latest.state = self.supervisor.state();
-            self.reports.status(now_s, self.mode, &self.latest, out);
-        }
-    }
-
-    /// A STATUSTEXT and an event, stamped with the last admitted sample's time.
-    fn say(&mut self, now_s: f64, severity: u8, text: String, out: &mut Vec<MavMessage>) {
-        let sample_t_s = self.ingest.last_sample_us().map(|t| t as f64 * 1e-6);
-        self.reports.text(now_s, sample_t_s, severity, text);
-        self.reports.drain_into(out);
-    }
-
-    /// The channel map settled: use it, report it (log, stderr, STATUSTEXT pieces).
-    fn on_channel_map(&mut self, now_s: f64, outcome: MapOutcome, out: &mut Vec<MavMessage>) {
-        if let MapOutcome::FromAutopilot(m) | MapOutcome::Fallback(m) = &outcome {
-            self.ingest.set_servo_calibrations(&m.calibrations());
-            tracing::info!("channel map:\n{}", m.report().trim_end());
-        }
-        let (severity, text) = params::describe(&outcome);
-        for piece in params::chunks(&text) {
-            self.say(now_s, severity, piece, out);
-        }
-    }
-
-    fn reset_estimators(&mut self) {
-        self.diagnoser.reset();
-        self.estimator.reset();
-        self.law.reset();
-    }
-
-    /// One gyro sample through the stages (see the module doc).
-    fn on_gyro(&mut self, now_s: f64, g: &GyroIn, out: &mut Vec<MavMessage>) {
-        let arrival = Time {
-            now_s,
-            sample_us: g.time_us,
-            dt_s: 0.0,
-        };
-        let Some(Admitted {
-            t,
-            reset,
-            recovered,
-        }) = self.ingest.step(g, arrival)
-        else {
-            return;
-        };
-        if let Some((severity, text)) = self.ingest.take_found() {
-            self.say(now_s, severity, text, out);
-        }
-        if reset {
-            self.reset_estimators();
-        }
-        if recovered {
-            let text = "mavftc: telemetry back, estimators restarted".into();
-            let sample_t_s = Some(t.sample_s());
-            self.reports
-                .telemetry(now_s, sample_t_s, reports::Telemetry::Back, 5, text);
-            self.reports.drain_into(out);
-        }
-        let gate = self.phase.step(&self.ingest.phase_in(), t);
-        self.on_gate(now_s, gate, out);
-        self.latest.y = g.rates_rad_s;
-        self.latest.t_us = g.time_us;
-        let aligned = self.ingest.aligned(g.time_us);
-        if let Some(u_cmd) = aligned.servo.filter(|_| self.params.map().is_some()) {
-            self.monitor(g.rates_rad_s, u_cmd, aligned, t, out);
-        }
-        self.command(g.rates_rad_s, t, out);
-    }
-
-    /// The flight condition to schedule the model at: the autopilot's airspeed (VFR_HUD),
-    /// density and the sample's specific force, when `companion.airspeed_scheduling` is on
-    /// and an airspeed has been received; else None (the model stays at its reference).
-    /// Staleness is the phase gate's concern: while the airspeed is stale the gate is closed
-    /// and nothing is judged.
-    fn air_condition(&self) -> Option<FlightCondition> {
-        if !self.airspeed_scheduling {
-            return None;
-        }
-        let air = self.ingest.air_data();
-        Some(FlightCondition {
-            airspeed_m_s: air.airspeed_m_s?,
-            density_kg_m3: air.density_kg_m3,
-            specific_force_m_s2: air.specific_force_m_s2,
-        })
-    }
-
-    /// The flight-phase gate's restart and change (see the module doc).
-    fn on_gate(&mut self, now_s: f64, gate: PhaseOut, out: &mut Vec<MavMessage>) {
-        if gate.restart {
-            self.diagnoser.reset();
-            self.estimator.reset();
-        }
-        match gate.change {
-            None => {}
-            Some(c @ Change::Armed) => self.say(now_s, 5, c.text(), out),
-            Some(c @ Change::Disarmed(reason)) => {
-                self.diagnoser.clear();
-                self.supervisor.reset();
-                self.latest.diag = Default::default();
-                self.say(now_s, 5, c.text(), out);
-                if reason == Closed::NoAirspeed {
-                    let hint = "FTC: min_airspeed_m_s=0 to judge without VFR_HUD";
-                    self.say(now_s, 5, hint.into(), out);
-                }
-            }
-        }
-    }
-
-    /// Stages 2–5: estimator, diagnoser, supervisor, reports.
-    fn monitor(
-        &mut self,
-        y: Vec3,
-        u_cmd: mavftc_sitl::SurfaceVec,
-        aligned: ingest::Aligned,
-        t: Time,
-        out: &mut Vec<MavMessage>,
-    ) {
-        if let Some(c) = self.air_condition() {
-            self.estimator.set_condition(&c);
-            self.diagnoser.set_condition(&c);
-        }
-        let (est, u) = self.estimator.step(&EstimatorIn { y, u_cmd }, t);
-        self.latest.est = est;
-        let input = DiagnoserIn {
-            est,
-            y,
-            u,
-            attitude: aligned.attitude,
-            attitude_stale: aligned.attitude_stale,
-            judge: self.phase.open(),
-        };
-        let diag = self.diagnoser.step(&input, t);
-        self.latest.diag = diag;
-        if !input.judge {
-            return;
-        }
-        let transition = self.supervisor.step(
-            &SupervisorIn {
-                diag,
-                u_cmd,
-                rate_clamp_frac: self.latest.rate_clamp_frac,
-            },
-            t,
-        );
-        let input = ReportIn {
-            transition,
-            diag,
-            state: self.supervisor.state(),
-        };
-        self.reports.step(&input, t);
-        self.reports.drain_into(out);
-    }
-
-    /// Stages 6–8: reference, control law, output.
-    fn command(&mut self, y: Vec3, t: Time, out: &mut Vec<MavMessage>) {
-        let input = ReferenceIn {
-            y,
-            attitude: self.ingest.attitude(),
-            autopilot_target: self.ingest.fresh_target(t.sample_us, REFERENCE_MAX_AGE_S),
-            pid_desired: self.ingest.pid_desired(REFERENCE_MAX_AGE_S),
-            nav_attitude: self.ingest.nav_attitude(REFERENCE_MAX_AGE_S),
-        };
-        let reference = self.reference.step(&input, t);
-        self.latest.reference = reference;
-        let input = LawIn {
-            reference,
-            y,
-            diag: self.latest.diag,
-            setpoint_in_force: self.output.setpoint_in_force(),
-        };
-        let law = self.law.step(&input, t);
-        self.latest.setpoint = law.setpoint;
-        self.latest.rate_clamp_frac = law.rate_clamp_frac;
-        self.latest.terms = law.terms;
-        let input = OutputIn {
-            setpoint: law.setpoint,
-            y,
-            attitude: self.ingest.attitude(),
-            autopilot_target: self.ingest.autopilot_target(),
-            engaged_at_us: self.reference.engaged_at_us(),
-            autopilot: self.ingest.autopilot(),
-            target: self.ingest.target(),
-        };
-        let sent = self.output.step(&input, t);
-        if let Some(m) = sent.mode_request {
-            out.push(m);
-        }
-        if sent.engaged {
-            let text = "mavftc: setpoint stream running, asking for OFFBOARD".into();
-            self.say(t.now_s, 5, text, out);
-        }
-        if let Some(m) = sent.setpoint {
-            out.push(m);
-        }
     }
 }
 

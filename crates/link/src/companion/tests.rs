@@ -2,7 +2,8 @@
 //! output and staleness.
 
 use super::*;
-use crate::mapping::{self, ids, GyroSource};
+use crate::dialect::MavMessage;
+use crate::mapping::{self, ids, GyroSource, Inbound};
 
 fn comp(mode: OutputMode) -> Companion {
     Companion::new(Airframe::cao2019(), &Config::default(), mode).unwrap()

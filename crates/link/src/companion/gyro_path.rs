@@ -1,0 +1,196 @@
+//! The gyro side of the composition: one admitted gyro sample through ingest, the
+//! flight-phase gate, the monitor stages (estimator, diagnoser, supervisor, reports) and the
+//! command stages (reference, control law, output), as the module doc of
+//! [`super`] walks it.
+//!
+//! Input: a gyro sample ([`GyroIn`]: rad/s, body FRD, µs autopilot timestamp) with its local
+//! arrival time `now_s` (s). Output: messages appended to `out` in the order the stages
+//! produce them (STATUSTEXTs of ingest and the gate, reports, then the setpoint).
+
+use super::control_law::LawIn;
+use super::diagnoser::DiagnoserIn;
+use super::estimator::EstimatorIn;
+use super::ingest::{self, Admitted, GyroIn};
+use super::output::OutputIn;
+use super::phase::{Change, Closed, PhaseOut};
+use super::reference::{ReferenceIn, REFERENCE_MAX_AGE_S};
+use super::reports::{self, ReportIn};
+use super::supervisor::SupervisorIn;
+use super::{Companion, Stage, Time};
+use crate::dialect::MavMessage;
+use mavftc_core::model::FlightCondition;
+use mavftc_sitl::Vec3;
+
+impl Companion {
+    fn reset_estimators(&mut self) {
+        self.diagnoser.reset();
+        self.estimator.reset();
+        self.law.reset();
+    }
+
+    /// One gyro sample through the stages (see the module doc).
+    pub(super) fn on_gyro(&mut self, now_s: f64, g: &GyroIn, out: &mut Vec<MavMessage>) {
+        let arrival = Time {
+            now_s,
+            sample_us: g.time_us,
+            dt_s: 0.0,
+        };
+        let Some(Admitted {
+            t,
+            reset,
+            recovered,
+        }) = self.ingest.step(g, arrival)
+        else {
+            return;
+        };
+        if let Some((severity, text)) = self.ingest.take_found() {
+            self.say(now_s, severity, text, out);
+        }
+        if reset {
+            self.reset_estimators();
+        }
+        if recovered {
+            let text = "mavftc: telemetry back, estimators restarted".into();
+            let sample_t_s = Some(t.sample_s());
+            self.reports
+                .telemetry(now_s, sample_t_s, reports::Telemetry::Back, 5, text);
+            self.reports.drain_into(out);
+        }
+        let gate = self.phase.step(&self.ingest.phase_in(), t);
+        self.on_gate(now_s, gate, out);
+        self.latest.y = g.rates_rad_s;
+        self.latest.t_us = g.time_us;
+        let aligned = self.ingest.aligned(g.time_us);
+        if let Some(u_cmd) = aligned.servo.filter(|_| self.params.map().is_some()) {
+            self.monitor(g.rates_rad_s, u_cmd, aligned, t, out);
+        }
+        self.command(g.rates_rad_s, t, out);
+    }
+
+    /// The flight condition to schedule the model at: the autopilot's airspeed (VFR_HUD),
+    /// density and the sample's specific force, when `companion.airspeed_scheduling` is on
+    /// and an airspeed has been received; else None (the model stays at its reference).
+    /// Staleness is the phase gate's concern: while the airspeed is stale the gate is closed
+    /// and nothing is judged.
+    fn air_condition(&self) -> Option<FlightCondition> {
+        if !self.airspeed_scheduling {
+            return None;
+        }
+        let air = self.ingest.air_data();
+        Some(FlightCondition {
+            airspeed_m_s: air.airspeed_m_s?,
+            density_kg_m3: air.density_kg_m3,
+            specific_force_m_s2: air.specific_force_m_s2,
+        })
+    }
+
+    /// The flight-phase gate's restart and change (see the module doc).
+    fn on_gate(&mut self, now_s: f64, gate: PhaseOut, out: &mut Vec<MavMessage>) {
+        if gate.restart {
+            self.diagnoser.reset();
+            self.estimator.reset();
+        }
+        match gate.change {
+            None => {}
+            Some(c @ Change::Armed) => self.say(now_s, 5, c.text(), out),
+            Some(c @ Change::Disarmed(reason)) => {
+                self.diagnoser.clear();
+                self.supervisor.reset();
+                self.latest.diag = Default::default();
+                self.say(now_s, 5, c.text(), out);
+                if reason == Closed::NoAirspeed {
+                    let hint = "FTC: min_airspeed_m_s=0 to judge without VFR_HUD";
+                    self.say(now_s, 5, hint.into(), out);
+                }
+            }
+        }
+    }
+
+    /// Stages 2–5: estimator, diagnoser, supervisor, reports.
+    fn monitor(
+        &mut self,
+        y: Vec3,
+        u_cmd: mavftc_sitl::SurfaceVec,
+        aligned: ingest::Aligned,
+        t: Time,
+        out: &mut Vec<MavMessage>,
+    ) {
+        if let Some(c) = self.air_condition() {
+            self.estimator.set_condition(&c);
+            self.diagnoser.set_condition(&c);
+        }
+        let (est, u) = self.estimator.step(&EstimatorIn { y, u_cmd }, t);
+        self.latest.est = est;
+        let input = DiagnoserIn {
+            est,
+            y,
+            u,
+            attitude: aligned.attitude,
+            attitude_stale: aligned.attitude_stale,
+            judge: self.phase.open(),
+        };
+        let diag = self.diagnoser.step(&input, t);
+        self.latest.diag = diag;
+        if !input.judge {
+            return;
+        }
+        let transition = self.supervisor.step(
+            &SupervisorIn {
+                diag,
+                u_cmd,
+                rate_clamp_frac: self.latest.rate_clamp_frac,
+            },
+            t,
+        );
+        let input = ReportIn {
+            transition,
+            diag,
+            state: self.supervisor.state(),
+        };
+        self.reports.step(&input, t);
+        self.reports.drain_into(out);
+    }
+
+    /// Stages 6–8: reference, control law, output.
+    fn command(&mut self, y: Vec3, t: Time, out: &mut Vec<MavMessage>) {
+        let input = ReferenceIn {
+            y,
+            attitude: self.ingest.attitude(),
+            autopilot_target: self.ingest.fresh_target(t.sample_us, REFERENCE_MAX_AGE_S),
+            pid_desired: self.ingest.pid_desired(REFERENCE_MAX_AGE_S),
+            nav_attitude: self.ingest.nav_attitude(REFERENCE_MAX_AGE_S),
+        };
+        let reference = self.reference.step(&input, t);
+        self.latest.reference = reference;
+        let input = LawIn {
+            reference,
+            y,
+            diag: self.latest.diag,
+            setpoint_in_force: self.output.setpoint_in_force(),
+        };
+        let law = self.law.step(&input, t);
+        self.latest.setpoint = law.setpoint;
+        self.latest.rate_clamp_frac = law.rate_clamp_frac;
+        self.latest.terms = law.terms;
+        let input = OutputIn {
+            setpoint: law.setpoint,
+            y,
+            attitude: self.ingest.attitude(),
+            autopilot_target: self.ingest.autopilot_target(),
+            engaged_at_us: self.reference.engaged_at_us(),
+            autopilot: self.ingest.autopilot(),
+            target: self.ingest.target(),
+        };
+        let sent = self.output.step(&input, t);
+        if let Some(m) = sent.mode_request {
+            out.push(m);
+        }
+        if sent.engaged {
+            let text = "mavftc: setpoint stream running, asking for OFFBOARD".into();
+            self.say(t.now_s, 5, text, out);
+        }
+        if let Some(m) = sent.setpoint {
+            out.push(m);
+        }
+    }
+}
