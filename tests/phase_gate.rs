@@ -6,12 +6,19 @@
 //! - disarmed on the ground: no judgement, no declaration, "FTC: detector disarmed" said once;
 //! - armed after the ground phase: the detector arms `phase_settle_s` later ("FTC: detector
 //!   armed" once) and the hard-over injected after that is detected;
-//! - a companion started with the vehicle already flying arms at once and detects as before.
+//! - a companion started with the vehicle already flying arms at once and detects as before;
+//! - after take-off and settling, a hard-over is declared as quickly as after an in-flight
+//!   start, blamed on the same surface: estimator and diagnoser converged while settling.
+//!
+//! The companion uses the airframe's channel map (`companion.channel_map = "airframe"`, the
+//! map the fake autopilot would answer): the parameter exchange runs on local time, which a
+//! simulated flight outruns, and these cases are about the gate, not the map.
 
 mod common;
 
 use common::fake_ap::{CompanionUnderTest, FakeAutopilot};
 use mavftc::config::Config;
+use mavftc::link::companion::params::ChannelMapSource;
 use mavftc::link::companion::OutputMode;
 use mavftc::link::dialect::{self as d, MavMessage};
 use mavftc::link::run::RunSummary;
@@ -41,6 +48,13 @@ fn on_the_ground(msgs: &mut [MavMessage]) {
     }
 }
 
+/// Default settings with the airframe's channel map (see the module doc).
+fn config() -> Config {
+    let mut cfg = Config::default();
+    cfg.companion.channel_map = ChannelMapSource::Airframe;
+    cfg
+}
+
 fn count(texts: &[String], what: &str) -> usize {
     texts.iter().filter(|t| t.contains(what)).count()
 }
@@ -55,7 +69,7 @@ fn event_at(s: &RunSummary, what: &str) -> Option<f64> {
 
 #[test]
 fn disarmed_on_the_ground_a_hard_over_is_not_judged() {
-    let c = CompanionUnderTest::start(Config::default(), OutputMode::Rates);
+    let c = CompanionUnderTest::start(config(), OutputMode::Rates);
     let mut ap = FakeAutopilot::new(c.port);
     ap.fly(2.0, 1, |_, msgs, _| on_the_ground(msgs));
     hard_over(&mut ap);
@@ -81,7 +95,7 @@ fn disarmed_on_the_ground_a_hard_over_is_not_judged() {
 #[test]
 fn armed_after_the_ground_phase_the_detector_arms_after_settling_and_detects() {
     let settle_s = Config::default().companion.phase_settle_s;
-    let c = CompanionUnderTest::start(Config::default(), OutputMode::Rates);
+    let c = CompanionUnderTest::start(config(), OutputMode::Rates);
     let mut ap = FakeAutopilot::new(c.port);
     ap.fly(2.0, 1, |_, msgs, _| on_the_ground(msgs));
     // "Take-off": armed and flying from 2 s; the detector arms 5 s later, judges 1 s after.
@@ -107,7 +121,7 @@ fn armed_after_the_ground_phase_the_detector_arms_after_settling_and_detects() {
 
 #[test]
 fn started_in_flight_the_detector_arms_at_once_and_detects_as_before() {
-    let c = CompanionUnderTest::start(Config::default(), OutputMode::Rates);
+    let c = CompanionUnderTest::start(config(), OutputMode::Rates);
     let mut ap = FakeAutopilot::new(c.port);
     ap.fly(3.0, 1, |_, _, _| {});
     hard_over(&mut ap);
@@ -123,4 +137,97 @@ fn started_in_flight_the_detector_arms_at_once_and_detects_as_before() {
     assert_eq!(count(&ap.heard.texts, "FTC: detector disarmed"), 0);
     let first = s.detections.first().expect("the hard-over is detected");
     assert!(first.sample_t_s >= 3.0, "{:?}", s.detections);
+}
+
+/// The SITL face's HEARTBEAT period (s).
+const HEARTBEAT_PERIOD_S: f64 = 1.0;
+
+/// Fly `ground_s` on the ground (0 = started in flight), then flying, a hard-over
+/// `after_arm_s` after the detector can judge; the first declaration's delay from the onset
+/// (s) and the blame it settled on.
+fn detection_delay(ground_s: f64, after_arm_s: f64) -> (f64, String) {
+    let cfg = config();
+    // Judging starts when the gate opens after a take-off (its settle time, longer than the
+    // start-up below), or after the companion's warm-up and the diagnoser's arming when it
+    // starts in flight.
+    let start_up_s = cfg.companion.warmup_s + cfg.diagnosis.arm_s;
+    let judging_s = if ground_s > 0.0 {
+        // The gate's conditions come true at the first armed HEARTBEAT (1 Hz) after the
+        // ground phase.
+        ground_s + HEARTBEAT_PERIOD_S + cfg.companion.phase_settle_s.max(start_up_s)
+    } else {
+        start_up_s
+    };
+    let onset_s = judging_s + after_arm_s;
+    let c = CompanionUnderTest::start(cfg, OutputMode::Rates);
+    let mut ap = FakeAutopilot::new(c.port);
+    if ground_s > 0.0 {
+        ap.fly(ground_s, 1, |_, msgs, _| on_the_ground(msgs));
+    }
+    ap.fly(onset_s, 1, |_, _, _| {});
+    hard_over(&mut ap);
+    ap.fly(onset_s + 2.0, 1, |_, _, _| {});
+    ap.hear(0, std::time::Duration::from_millis(300));
+    let s = c.stop();
+    let armed_at = event_at(&s, "FTC: detector armed").expect("detector armed");
+    assert!(
+        armed_at < onset_s,
+        "armed at {armed_at} s, after the onset {onset_s} s"
+    );
+    let first = s
+        .detections
+        .iter()
+        .find(|d| d.sample_t_s >= onset_s)
+        .unwrap_or_else(|| panic!("no declaration after {onset_s} s: {:?}", s.detections));
+    assert!(
+        s.detections.iter().all(|d| d.sample_t_s >= onset_s),
+        "false alarm before the onset at {onset_s} s: {:?}",
+        s.detections
+    );
+    // The settled blame: the last change of the blamed element after the declaration (the
+    // isolation settles within `isolation_settle_s`; the twin aileron may be blamed first).
+    let settled = s
+        .events
+        .iter()
+        .filter(|e| e.text.starts_with("blamed: "))
+        .filter(|e| e.sample_t_s.is_some_and(|t| t >= first.sample_t_s))
+        .last()
+        .map_or(first.blamed.clone(), |e| {
+            e.text["blamed: ".len()..].to_string()
+        });
+    eprintln!(
+        "onset {onset_s:.3} s: declared {:?}, settled blame {settled}",
+        first
+    );
+    (first.sample_t_s - onset_s, settled)
+}
+
+#[test]
+fn after_take_off_and_settling_a_hard_over_is_declared_as_fast_as_in_flight() {
+    let cfg = config();
+    // The blame: the settled one (see `detection_delay`). The bound: the debounce (`hold_s`) after the residual crosses its threshold, plus a
+    // few samples of the residual's rise through the actuator lag and the observer (the
+    // SITL's IMU at 250 Hz: 4 ms a sample), with the same margin either way.
+    let sample_s = 0.004;
+    let bound_s = cfg.diagnosis.hold_s + 25.0 * sample_s;
+    let (in_flight_s, in_flight_blamed) = detection_delay(0.0, 0.5);
+    let (take_off_s, take_off_blamed) = detection_delay(2.0, 0.5);
+    eprintln!(
+        "hard-over 0.5 s after judging starts: declared {:.0} ms after onset in flight \
+         ({in_flight_blamed}), {:.0} ms after take-off + settle ({take_off_blamed}); bound \
+         {:.0} ms",
+        in_flight_s * 1e3,
+        take_off_s * 1e3,
+        bound_s * 1e3
+    );
+    assert!(in_flight_s <= bound_s, "in flight: {in_flight_s} s");
+    assert!(take_off_s <= bound_s, "after take-off: {take_off_s} s");
+    assert!(
+        in_flight_blamed.ends_with("aileron_left"),
+        "{in_flight_blamed}"
+    );
+    assert!(
+        take_off_blamed.ends_with("aileron_left"),
+        "{take_off_blamed}"
+    );
 }

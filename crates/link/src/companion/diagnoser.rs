@@ -11,10 +11,12 @@
 //! longer than `companion.gap_reset_s` restarts the diagnoser and its warm-up, as a gap does.
 //! The warm-up end saturates at `u64::MAX` µs (a wire timestamp near the top never wraps).
 //!
-//! The flight-phase gate ([`super::phase`]) holds the stage too (`judge` false): no step, the
-//! diagnosis in force kept; the composition clears it ([`DiagnoserStage::clear`]) when the gate
-//! closes and restarts the stage ([`DiagnoserStage::reset`]) when its conditions come true, so
-//! judging starts `warmup_s` after the gate opens, from a fresh state.
+//! The flight-phase gate ([`super::phase`]) holds the stage too (`run` false, the gate's
+//! conditions failing): no step, the diagnosis in force kept; the composition clears it
+//! ([`DiagnoserStage::clear`]) when the gate closes and restarts the stage
+//! ([`DiagnoserStage::reset`]) when its conditions come true. While the gate settles the stage
+//! runs (`run` true) and the composition discards its output, so its warm-up and the
+//! diagnoser's own `arm_s` are over, from a state without the ground phase, when it opens.
 //!
 //! Which diagnoser runs is `companion.diagnoser`, built by `mavftc_core::build::diagnoser`
 //! on the airframe's control model and surface limits (as the arena builds it). The companion
@@ -41,8 +43,8 @@ pub struct DiagnoserIn {
     pub attitude: Option<Vec3>,
     /// The attitude is too old to use: hold the diagnosis.
     pub attitude_stale: bool,
-    /// The flight-phase gate is open: false holds the diagnosis.
-    pub judge: bool,
+    /// The flight-phase gate's conditions hold (settling or open): false holds the diagnosis.
+    pub run: bool,
 }
 
 /// The diagnoser stage.
@@ -103,7 +105,7 @@ impl Stage for DiagnoserStage {
     type Out = Diagnosis;
 
     fn step(&mut self, input: &DiagnoserIn, t: Time) -> Diagnosis {
-        if input.attitude_stale || !input.judge {
+        if input.attitude_stale || !input.run {
             return self.diag;
         }
         let mut dt_s = own_dt_s(self.last_us, t);

@@ -127,13 +127,14 @@ impl Companion {
             u,
             attitude: aligned.attitude,
             attitude_stale: aligned.attitude_stale,
-            judge: self.phase.open(),
+            run: self.phase.conditions_hold(),
         };
         let diag = self.diagnoser.step(&input, t);
-        self.latest.diag = diag;
-        if !input.judge {
+        if !self.phase.open() {
+            // Closed (held) or settling (run, output discarded): nothing is judged.
             return;
         }
+        self.latest.diag = diag;
         let transition = self.supervisor.step(
             &SupervisorIn {
                 diag,

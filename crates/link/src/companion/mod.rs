@@ -48,7 +48,9 @@
 //!    and the supervisor goes back to NOMINAL; each opening and closing is said once by
 //!    STATUSTEXT ("FTC: detector armed" / "FTC: detector disarmed: <reason>"). While it is
 //!    closed the estimator keeps running (it restarts on the way back) and stages 3–5 are held:
-//!    no judgement, no declaration; FTC_STATUS then shows `residual_threshold` = +Inf.
+//!    no judgement, no declaration; FTC_STATUS then shows `residual_threshold` = +Inf. While
+//!    it settles the diagnoser (stage 3) runs as well, its output discarded and stages 4–5
+//!    held, so that estimator and diagnoser are converged when the gate opens.
 //! 2. [`estimator`] (`estimator.rs`), only with servo outputs of that age: the surface
 //!    deflections pass through the airframe's actuator model, then the configured fault
 //!    estimator (`companion.estimator`) on the airframe model gives f̂; without them it holds.

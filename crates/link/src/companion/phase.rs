@@ -24,7 +24,10 @@
 //! Then the gate opens after `phase_settle_s` of all conditions true (sample time): the
 //! take-off transient (rotation, climb-out at full throttle, wheels leaving the runway) is
 //! over, and the estimators, restarted when the conditions came true (`restart`), have had as
-//! long to converge. A companion started with the vehicle already flying (the first values
+//! long to converge: while settling ([`PhaseGate::conditions_hold`]) the estimator and the
+//! diagnoser run (warm-up, `diagnosis.arm_s`, observers converging) with their outputs
+//! discarded — no judgement, no report — so that the first sample of an open gate is judged
+//! by converged stages, as after an in-flight start once `warmup_s` + `arm_s` have passed. A companion started with the vehicle already flying (the first values
 //! it gets pass) opens at once, with a restart: there is no take-off to wait out, only the
 //! diagnoser's `warmup_s`. Until a failing value is seen, a missing one ("no VFR_HUD", ...)
 //! is not reported for `phase_stale_s` after the first sample (messages arrive in any order).
@@ -168,6 +171,12 @@ impl PhaseGate {
     /// Whether the detector may judge.
     pub fn open(&self) -> bool {
         self.state == Some(State::Open)
+    }
+
+    /// Whether all conditions hold (settling or open): the estimators and the diagnoser run
+    /// (restarted when the conditions came true), judged only once [`PhaseGate::open`].
+    pub fn conditions_hold(&self) -> bool {
+        matches!(self.state, Some(State::Open | State::Settling { .. }))
     }
 
     /// Why the gate is closed (None when open, or before the first sample).
