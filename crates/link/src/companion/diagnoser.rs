@@ -8,7 +8,9 @@
 //! (the default one at start). It is held too while the attitude is older than
 //! `max_sample_age_s` (`attitude_stale`): no judgement on stale inputs. The time step is the
 //! time since the stage's own last step (the sample's `dt_s` when nothing was held); a hold
-//! longer than `companion.gap_reset_s` restarts the diagnoser and its warm-up, as a gap does.
+//! longer than the `gap_reset_s` in force (`DiagnoserIn::gap_reset_s`, the value ingest and
+//! the estimator use, see `ingest::timing`) restarts the diagnoser and its warm-up, as a gap
+//! does.
 //! The warm-up end saturates at `u64::MAX` µs (a wire timestamp near the top never wraps).
 //!
 //! The flight-phase gate ([`super::phase`]) holds the stage too (`run` false, the gate's
@@ -45,6 +47,8 @@ pub struct DiagnoserIn {
     pub attitude_stale: bool,
     /// The flight-phase gate's conditions hold (settling or open): false holds the diagnosis.
     pub run: bool,
+    /// The gap reset in force (s, `ingest::timing`): a longer own step restarts.
+    pub gap_reset_s: f64,
 }
 
 /// The diagnoser stage.
@@ -56,8 +60,6 @@ pub struct DiagnoserStage {
     diag: Diagnosis,
     /// Timestamp (µs) of the last step; None after a reset.
     last_us: Option<u64>,
-    /// Longest time step before a restart (s).
-    gap_reset_s: f64,
 }
 
 impl DiagnoserStage {
@@ -76,7 +78,6 @@ impl DiagnoserStage {
             warm_until_us: None,
             diag: Diagnosis::default(),
             last_us: None,
-            gap_reset_s: cfg.companion.gap_reset_s,
         })
     }
 
@@ -109,7 +110,7 @@ impl Stage for DiagnoserStage {
             return self.diag;
         }
         let mut dt_s = own_dt_s(self.last_us, t);
-        if dt_s > self.gap_reset_s {
+        if dt_s > input.gap_reset_s {
             self.reset();
             dt_s = 0.0;
         }

@@ -10,8 +10,10 @@
 //!
 //! The stage is not stepped while the servo outputs are too old (`max_sample_age_s`): it
 //! holds. Its time step is the time since its own last step (µs timestamps), which is the
-//! sample's `dt_s` when no sample was held; a hold longer than `companion.gap_reset_s`
-//! restarts the estimator as a gap does (`dt_s` = 0).
+//! sample's `dt_s` when no sample was held; a hold longer than the `gap_reset_s` in force
+//! (`EstimatorIn::gap_reset_s`: `companion.gap_reset_s` scaled by the measured sample
+//! interval, the value ingest uses, see `ingest::timing`) restarts the estimator as a gap
+//! does (`dt_s` = 0).
 //!
 //! Which estimator runs is `companion.estimator`, built on the airframe's control model by
 //! `mavftc_core::build::estimator` (as the arena builds it).
@@ -31,6 +33,8 @@ pub struct EstimatorIn {
     pub y: Vec3,
     /// Commanded deflections (rad).
     pub u_cmd: SurfaceVec,
+    /// The gap reset in force (s, `ingest::timing`): a longer own step restarts.
+    pub gap_reset_s: f64,
 }
 
 /// The estimator stage.
@@ -39,8 +43,6 @@ pub struct SurfaceEstimator {
     actuators: ActuatorBank,
     /// Timestamp (µs) of the last step; None after a reset.
     last_us: Option<u64>,
-    /// Longest time step before a restart (s).
-    gap_reset_s: f64,
 }
 
 impl SurfaceEstimator {
@@ -55,7 +57,6 @@ impl SurfaceEstimator {
             )?,
             actuators: ActuatorBank::new(airframe, ActuatorModel::Real),
             last_us: None,
-            gap_reset_s: cfg.companion.gap_reset_s,
         })
     }
 
@@ -78,7 +79,7 @@ impl Stage for SurfaceEstimator {
 
     fn step(&mut self, input: &EstimatorIn, t: Time) -> (Estimate, SurfaceVec) {
         let dt_s = own_dt_s(self.last_us, t);
-        let dt_s = if dt_s > self.gap_reset_s {
+        let dt_s = if dt_s > input.gap_reset_s {
             self.estimator.reset();
             0.0
         } else {

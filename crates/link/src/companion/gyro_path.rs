@@ -119,7 +119,15 @@ impl Companion {
             self.estimator.set_condition(&c);
             self.diagnoser.set_condition(&c);
         }
-        let (est, u) = self.estimator.step(&EstimatorIn { y, u_cmd }, t);
+        let gap_reset_s = self.ingest.timing().gap_reset_s;
+        let (est, u) = self.estimator.step(
+            &EstimatorIn {
+                y,
+                u_cmd,
+                gap_reset_s,
+            },
+            t,
+        );
         self.latest.est = est;
         let input = DiagnoserIn {
             est,
@@ -128,6 +136,7 @@ impl Companion {
             attitude: aligned.attitude,
             attitude_stale: aligned.attitude_stale,
             run: self.phase.conditions_hold(),
+            gap_reset_s,
         };
         let diag = self.diagnoser.step(&input, t);
         if !self.phase.open() {

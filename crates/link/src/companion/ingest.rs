@@ -7,7 +7,9 @@
 //! latest attitude (Euler ZYX, rad) and autopilot rate target (rad/s, FRD), each with its
 //! sender and timestamp, the stream requests and the staleness of the gyro stream.
 //!
-//! Contracts:
+//! Contracts (`gap_reset_s`, `max_sample_age_s`, `stale_timeout_s` below are the values in
+//! force, [`Ingest::timing`]: the configured ones, raised to a few measured sample intervals
+//! on a 20-50 Hz stream, see [`timing`]):
 //! - only the pinned autopilot's own telemetry is used ([`pin`]: configured or first vehicle
 //!   heartbeat followed by its gyro telemetry, never switched); once pinned, telemetry of
 //!   another system or component is counted (`wrong_system`, `wrong_component`, their sum in
@@ -42,6 +44,7 @@ pub mod air;
 mod align;
 pub mod pin;
 pub mod streams;
+pub mod timing;
 use air::FlightData;
 use align::age_us;
 use pin::{Pin, Sender, Source};
@@ -118,6 +121,8 @@ pub struct Ingest {
     attitude: Option<Tagged<Vec3>>,
     autopilot_target: Option<Tagged<Vec3>>,
     flight: FlightData,
+    /// The limits in force, scaled by the measured sample interval.
+    timing: timing::Timing,
 }
 
 impl Ingest {
@@ -142,7 +147,13 @@ impl Ingest {
             attitude: None,
             autopilot_target: None,
             flight: FlightData::default(),
+            timing: timing::Timing::new(p),
         }
+    }
+
+    /// The gap reset, staleness and sample-age limits in force ([`timing`]).
+    pub fn timing(&self) -> timing::LinkTiming {
+        self.timing.effective()
     }
 
     /// The ingest counters, with the pinning's.
@@ -218,7 +229,7 @@ impl Ingest {
     /// The servo outputs and attitude to use with the gyro sample at `sample_us` (µs): those
     /// further than `max_sample_age_s` from it are withheld and counted.
     pub fn aligned(&mut self, sample_us: u64) -> Aligned {
-        let max_us = self.p.max_sample_age_s * 1e6;
+        let max_us = self.timing().max_sample_age_s * 1e6;
         let servo = self.own(self.servo);
         let servo = match servo {
             Some(s) if age_us(sample_us, s.time_us) > max_us => {
@@ -422,7 +433,8 @@ impl Ingest {
     /// announce when it just became so.
     pub fn check_stale(&mut self, now_s: f64, mode: OutputMode) -> Option<(u8, String)> {
         let rx = self.last_gyro_rx_s?;
-        let lost = !self.stale && now_s - rx > self.p.stale_timeout_s;
+        let stale_timeout_s = self.timing().stale_timeout_s;
+        let lost = !self.stale && now_s - rx > stale_timeout_s;
         if !lost {
             return None;
         }
@@ -437,7 +449,7 @@ impl Ingest {
             3,
             format!(
                 "mavftc: telemetry lost > {:.0} ms, {what}",
-                self.p.stale_timeout_s * 1e3
+                stale_timeout_s * 1e3
             ),
         ))
     }
@@ -686,5 +698,89 @@ mod tests {
         assert_eq!(c.counters().gyro_samples, 5);
         assert_eq!(c.counters().gap_resets, 1);
         assert_eq!(c.counters().faults_declared, 0);
+    }
+}
+
+#[cfg(test)]
+mod timing_tests {
+    //! The limits in force at 40 Hz (ArduPlane), through the companion.
+    use super::*;
+    use crate::companion::Companion;
+    use crate::config::Config;
+
+    /// Limits set below 3-5 periods of 40 Hz, so the measured interval must raise them.
+    fn comp() -> Companion {
+        let sets = [
+            "companion.gap_reset_s=0.03",
+            "companion.stale_timeout_s=0.05",
+            "companion.max_sample_age_s=0.03",
+        ];
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let cfg = Config::load(None, &sets).unwrap();
+        let mut c = Companion::new(Airframe::cao2019(), &cfg, OutputMode::Monitor).unwrap();
+        let hb = Inbound::Heartbeat {
+            autopilot: AutopilotKind::Px4,
+            is_vehicle: true,
+            custom_mode: 0,
+            armed: true,
+            system_status: 4,
+        };
+        c.on_message(0.0, 1, 1, &hb, &mut Vec::new());
+        c
+    }
+
+    /// A gyro sample at `t_us`, arrived at the same local time.
+    fn gyro(c: &mut Companion, t_us: u64) {
+        let g = Inbound::Gyro {
+            time_us: t_us,
+            rates_rad_s: Vec3::new(0.0, 0.0, 0.0),
+            source: GyroSource::HighresImu,
+            accel_m_s2: None,
+        };
+        c.on_message(t_us as f64 * 1e-6, 1, 1, &g, &mut Vec::new());
+    }
+
+    /// 40 Hz samples from `t_us` for `n` periods; the last timestamp.
+    fn at_40_hz(c: &mut Companion, t_us: u64, n: u64) -> u64 {
+        for i in 0..n {
+            gyro(c, t_us + i * 25_000);
+        }
+        t_us + (n - 1) * 25_000
+    }
+
+    #[test]
+    fn at_40_hz_a_41_ms_jitter_gap_does_not_reset_and_a_half_second_gap_does() {
+        let mut c = comp();
+        let t = at_40_hz(&mut c, 1_000_000, 20);
+        let e = c.ingest.timing();
+        assert!((e.gap_reset_s - 0.075).abs() < 1e-9, "{e:?}");
+        assert!((e.max_sample_age_s - 0.075).abs() < 1e-9, "{e:?}");
+        assert!((e.stale_timeout_s - 0.125).abs() < 1e-9, "{e:?}");
+        let t = at_40_hz(&mut c, t + 41_000, 10);
+        assert_eq!(c.counters().gap_resets, 0);
+        at_40_hz(&mut c, t + 500_000, 10);
+        assert_eq!(c.counters().gap_resets, 1);
+        assert_eq!(c.counters().gyro_samples, 40);
+    }
+
+    #[test]
+    fn at_40_hz_staleness_and_sample_age_follow_the_measured_interval() {
+        let mut c = comp();
+        let t = at_40_hz(&mut c, 1_000_000, 20);
+        // Servo outputs 60 ms from the gyro sample: within 3 periods, handed on.
+        let s = Inbound::Servo {
+            time_us: t - 60_000,
+            pwm_us: [1500; 16],
+        };
+        c.on_message(t as f64 * 1e-6, 1, 1, &s, &mut Vec::new());
+        let aligned = c.ingest.aligned(t);
+        assert!(aligned.servo.is_some());
+        assert_eq!(c.counters().stale_servo, 0);
+        // 100 ms without a sample: under 5 periods, not lost; 200 ms: lost.
+        let last_s = t as f64 * 1e-6;
+        c.on_tick(last_s + 0.1, &mut Vec::new());
+        assert_eq!(c.counters().telemetry_losses, 0);
+        c.on_tick(last_s + 0.2, &mut Vec::new());
+        assert_eq!(c.counters().telemetry_losses, 1);
     }
 }

@@ -4,7 +4,8 @@
 //!
 //! Inputs: a gyro sample's source and local arrival time (s), its timestamp (µs, autopilot
 //! clock). Outputs: drop or admit, the sample's `dt_s` (s) and whether the estimators must
-//! reset; counted in the ingest [`Counters`](super::Counters) fields named in `ingest.rs`.
+//! reset (a gap longer than the `gap_reset_s` in force, [`super::timing`], judged before the
+//! gap enters the measured interval); counted in the ingest [`Counters`](super::Counters) fields named in `ingest.rs`.
 
 use super::Ingest;
 use crate::mapping::GyroSource;
@@ -42,7 +43,9 @@ impl Ingest {
             return None;
         }
         let dt = (time_us - last) as f64 * 1e-6;
-        if dt > self.p.gap_reset_s {
+        let gap_reset_s = self.timing.effective().gap_reset_s;
+        self.timing.on_interval(dt);
+        if dt > gap_reset_s {
             self.counters.gap_resets += 1;
             return Some((0.0, true));
         }
