@@ -48,6 +48,25 @@ unsafe impl GlobalAlloc for Counting {
 static A: Counting = Counting;
 
 #[test]
+fn delayed_actuator_step_does_not_allocate() {
+    COUNTED.with(|c| c.set(true));
+    let mut af = Airframe::cao2019();
+    for s in &mut af.surfaces {
+        s.delay_s = 0.04;
+    }
+    let mut bank = mavftc::actuator::ActuatorBank::new(&af, mavftc::actuator::ActuatorModel::Real);
+    let before = allocs();
+    for k in 0..5000 {
+        let cmd = SurfaceVec::from_element((k as f64 * 0.01).sin() * 0.2);
+        bank.step(&cmd, 1e-3);
+        if k == 2500 {
+            bank.set_positions(&SurfaceVec::zeros());
+        }
+    }
+    assert_eq!(allocs() - before, 0, "the delayed bank's step allocated");
+}
+
+#[test]
 fn step_does_not_allocate() {
     COUNTED.with(|c| c.set(true));
     let af = Airframe::cao2019();

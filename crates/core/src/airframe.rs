@@ -167,6 +167,14 @@ impl ServoCalibration {
     }
 }
 
+/// Largest accepted surface transport delay (s): what the actuator's command ring holds at
+/// 250 Hz (`crate::actuator::DELAY_CAPACITY`).
+pub const MAX_DELAY_S: f64 = 0.25;
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
+}
+
 /// One control surface: its moment coefficients per rad and its actuator.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -194,6 +202,10 @@ pub struct Surface {
     pub rate_limit_rad_s: f64,
     /// First-order lag time constant (s) of the real actuator; 0 = none.
     pub lag_s: f64,
+    /// Transport delay (dead time, s) of the real actuator, before its lag: 0 ≤ delay ≤
+    /// [`MAX_DELAY_S`]; 0 = none (the default).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub delay_s: f64,
     pub servo: ServoCalibration,
     /// Role of the surface for the autopilot's channel map (`crate::channel_map`): one of
     /// [`crate::channel_map::ROLE_NAMES`]; absent = read from the name (`aileron_left`, …).
@@ -399,6 +411,10 @@ impl Check<'_> {
         self.finite(&k("lag_s"), s.lag_s)?;
         if s.lag_s < 0.0 {
             return Err(self.bad(&k("lag_s"), "must be >= 0"));
+        }
+        self.finite(&k("delay_s"), s.delay_s)?;
+        if !(0.0..=MAX_DELAY_S).contains(&s.delay_s) {
+            return Err(self.bad(&k("delay_s"), &format!("must be in 0..={MAX_DELAY_S} s")));
         }
         let c = &s.servo;
         if c.channel == 0 || c.channel > MAX_SERVO_CHANNEL {

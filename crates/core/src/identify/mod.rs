@@ -2,7 +2,8 @@
 //!
 //! Model (body FRD, rows roll, pitch, yaw), with s2 = ρV²/(ρ0V0²), s1 = ρV/(ρ0V0):
 //! `ẋ_i = s2·(c0_i + Σ_j B_ij δ_j) + s1·(D_i · x) + K_i · (a_y, a_z) + gyro_i(x)`,
-//! x the body rate (rad/s), δ_j the deflection (rad) after a first-order servo lag, (a_y, a_z)
+//! x the body rate (rad/s), δ_j the deflection (rad) after a servo transport delay (dead time)
+//! and a first-order servo lag, (a_y, a_z)
 //! the body specific force (m/s²), gyro_i the template's fixed gyroscopic term.
 //!
 //! Input: a [`Series`] (time s; gyro rad/s; commanded deflections rad per template surface;
@@ -28,8 +29,9 @@
 //!    template contribution is subtracted from the target;
 //! 5. refusal: too few samples, an axis whose rate or whose main surface (largest template
 //!    |B_ij|) is not excited → `NotExcited` with one line per axis;
-//! 6. servo lag: one τ for all surfaces, the grid 0…`lag_grid_max_s` minimising the sum over
-//!    axes of the fit part's residual variance / target variance (or the template's `lag_s`);
+//! 6. servo model: one delay d and one lag τ for all surfaces, the grid (0…`delay_grid_max_s`)
+//!    × (0…`lag_grid_max_s`) minimising the sum over axes of the fit part's residual variance /
+//!    target variance (or the template's largest `delay_s` / `lag_s` when not fitted);
 //! 7. per axis, Huber-IRLS least squares ([`regress`]); held-out residual RMS, R², NRMSE.
 
 mod output;
@@ -47,6 +49,7 @@ pub use report::{AxisFit, Identified, KeptTerm, ParamReport};
 pub use template::{Normalised, NormalisedSigma, Template, TemplateSurface};
 
 use crate::Vec3;
+use signals::Servo;
 
 /// Axis names, body FRD order.
 pub const AXES: [&str; 3] = ["roll", "pitch", "yaw"];
@@ -141,31 +144,39 @@ pub fn fit(
     options.params.validate()?;
     series.check(template.surfaces.len())?;
     let p = &options.params;
-    let tpl_lag = template
-        .surfaces
-        .iter()
-        .map(|s| s.lag_s)
-        .fold(0.0, f64::max);
-    let base = signals::regressors(series, template, tpl_lag, p.window_half_samples);
+    let tpl_servo = servo_of(template);
+    let base = signals::regressors(series, template, tpl_servo, p.window_half_samples);
     let split = select::split(&base, template, options);
     let plan = select::plan(&base, &split, template, p)?;
-    let mut best: Option<(f64, f64)> = None;
-    for tau in p.lag_grid_s(tpl_lag) {
-        let regs = signals::regressors(series, template, tau, p.window_half_samples);
-        let split = select::split(&regs, template, options);
-        let cost = select::lag_cost(&regs, &split, &plan, template, p);
-        if cost.is_finite() && best.is_none_or(|(_, c)| cost < c) {
-            best = Some((tau, cost));
+    let mut best: Option<(Servo, f64)> = None;
+    for delay_s in p.delay_grid_s(tpl_servo.delay_s) {
+        for lag_s in p.lag_grid_s(tpl_servo.lag_s) {
+            let sv = Servo { delay_s, lag_s };
+            let regs = signals::regressors(series, template, sv, p.window_half_samples);
+            let split = select::split(&regs, template, options);
+            let cost = select::lag_cost(&regs, &split, &plan, template, p);
+            if cost.is_finite() && best.is_none_or(|(_, c)| cost < c) {
+                best = Some((sv, cost));
+            }
         }
     }
-    let tau = best.map_or(tpl_lag, |(t, _)| t);
-    let regs = signals::regressors(series, template, tau, p.window_half_samples);
+    let servo = best.map_or(tpl_servo, |(s, _)| s);
+    let regs = signals::regressors(series, template, servo, p.window_half_samples);
     let split = select::split(&regs, template, options);
-    report::assemble(&regs, &split, &plan, template, p, tau)
+    report::assemble(&regs, &split, &plan, template, p, servo)
+}
+
+/// One servo model for all surfaces: the largest delay and the largest lag of the airframe.
+fn servo_of(t: &Template) -> Servo {
+    let max = |f: fn(&TemplateSurface) -> f64| t.surfaces.iter().map(f).fold(0.0, f64::max);
+    Servo {
+        delay_s: max(|s| s.delay_s),
+        lag_s: max(|s| s.lag_s),
+    }
 }
 
 /// Residual RMS (rad/s², per axis) of `model` — e.g. an identified airframe — on every
-/// in-flight sample of another log (no fitting; the model's own servo lag): the cross-flight
+/// in-flight sample of another log (no fitting; the model's own servo delay and lag): the cross-flight
 /// check. NaN on an axis when the log has no in-flight sample.
 pub fn residual_rms(
     series: &Series,
@@ -174,8 +185,7 @@ pub fn residual_rms(
 ) -> Result<[f64; 3], IdentifyError> {
     series.check(model.surfaces.len())?;
     let p = &options.params;
-    let lag = model.surfaces.iter().map(|s| s.lag_s).fold(0.0, f64::max);
-    let r = signals::regressors(series, model, lag, p.window_half_samples);
+    let r = signals::regressors(series, model, servo_of(model), p.window_half_samples);
     let s = select::split(&r, model, options);
     let rows: Vec<usize> = s.fit.iter().chain(&s.hold).copied().collect();
     let mut out = [f64::NAN; 3];

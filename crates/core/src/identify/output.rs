@@ -106,10 +106,11 @@ pub fn template_toml(t: &Template) -> String {
         }
         let _ = writeln!(
             o,
-            "limit_rad = {}\nrate_limit_rad_s = {}\nlag_s = {}",
+            "limit_rad = {}\nrate_limit_rad_s = {}\nlag_s = {}\ndelay_s = {}",
             num(s.limit_rad),
             num(s.rate_limit_rad_s),
-            num(s.lag_s)
+            num(s.lag_s),
+            num(s.delay_s)
         );
         let _ = writeln!(
             o,
@@ -120,19 +121,25 @@ pub fn template_toml(t: &Template) -> String {
     o
 }
 
+fn fitted(f: bool) -> &'static str {
+    if f {
+        "grid fit"
+    } else {
+        "template"
+    }
+}
+
 impl Identified {
     /// The identified airframe in the normalised schema, uncertainty included.
     pub fn to_airframe_toml(&self) -> String {
         let mut o = String::new();
         let _ = writeln!(
             o,
-            "# identified by mavftc identify; servo lag {} s ({})",
+            "# identified by mavftc identify; servo delay {} s ({}), lag {} s ({})",
+            num(self.delay_s),
+            fitted(self.delay_fitted),
             num(self.lag_s),
-            if self.lag_fitted {
-                "grid fit"
-            } else {
-                "template"
-            }
+            fitted(self.lag_fitted)
         );
         for a in &self.axes {
             let _ = writeln!(o, "# {}: held-out residual RMS {:.4} rad/s^2, R^2 {:.3}, NRMSE {:.3} ({} fit / {} held-out samples)", a.axis, a.rms_holdout_rad_s2, a.r2_holdout, a.nrmse_holdout, a.n_fit, a.n_holdout);
@@ -148,13 +155,11 @@ impl Identified {
         let mut o = String::new();
         let _ = writeln!(
             o,
-            "servo lag {:.3} s ({})",
+            "servo delay {:.3} s ({}), lag {:.3} s ({})",
+            self.delay_s,
+            fitted(self.delay_fitted),
             self.lag_s,
-            if self.lag_fitted {
-                "grid fit"
-            } else {
-                "template"
-            }
+            fitted(self.lag_fitted)
         );
         let _ = writeln!(
             o,

@@ -23,6 +23,12 @@ crate::param_set! {
             "step of the servo-lag grid";
         lag_grid_max_s: f64 = 0.2, "s", [0.0, 2.0],
             "largest servo lag tried (the grid starts at 0)";
+        fit_delay: bool = true, "bool", [0, 1],
+            "choose the servo transport delay by a grid on the fit segment (false: template delay_s)";
+        delay_grid_step_s: f64 = 0.02, "s", [0.001, 0.25],
+            "step of the servo-delay grid";
+        delay_grid_max_s: f64 = 0.1, "s", [0.0, 0.25],
+            "largest servo delay tried (the grid starts at 0; below one step: 0 alone)";
         huber_k: f64 = 1.345, "sigma", [0.5, 10.0],
             "Huber threshold in robust standard deviations (MAD x 1.4826)";
         irls_iterations: usize = 10, "-", [1, 100],
@@ -65,5 +71,15 @@ impl IdentifyParams {
         }
         let n = (self.lag_grid_max_s / self.lag_grid_step_s + 1e-9).floor() as usize;
         (0..=n).map(|k| k as f64 * self.lag_grid_step_s).collect()
+    }
+
+    /// The servo delays tried (s): 0, step, 2·step, … ≤ max; the template's alone when not
+    /// fitted.
+    pub fn delay_grid_s(&self, template_delay_s: f64) -> Vec<f64> {
+        if !self.fit_delay {
+            return vec![template_delay_s];
+        }
+        let n = (self.delay_grid_max_s / self.delay_grid_step_s + 1e-9).floor() as usize;
+        (0..=n).map(|k| k as f64 * self.delay_grid_step_s).collect()
     }
 }

@@ -8,7 +8,7 @@
 //! 1 − SSE/SST (SST about the held-out mean), NRMSE = RMS / std of the measured values.
 
 use super::select::{column_name, matrix, target, template_coef, Plan, Split};
-use super::signals::Regressors;
+use super::signals::{Regressors, Servo};
 use super::{regress, IdentifyError, IdentifyParams, NormalisedSigma, Template, AXES};
 use nalgebra::DVector;
 use serde::Serialize;
@@ -59,6 +59,9 @@ pub struct Identified {
     pub airframe: Template,
     pub lag_s: f64,
     pub lag_fitted: bool,
+    /// Servo transport delay (s) written to every surface.
+    pub delay_s: f64,
+    pub delay_fitted: bool,
     pub axes: Vec<AxisFit>,
     pub params: Vec<ParamReport>,
     pub kept: Vec<KeptTerm>,
@@ -139,13 +142,14 @@ fn axis_fit(
     }
 }
 
-/// Name, sigmas and lag of the identified airframe.
-fn finish(af: &mut Template, tpl: &Template, sig: NormalisedSigma, ssig: &[[f64; 3]], tau: f64) {
+/// Name, sigmas, delay and lag of the identified airframe.
+fn finish(af: &mut Template, tpl: &Template, sig: NormalisedSigma, ssig: &[[f64; 3]], sv: Servo) {
     af.name = format!("{} (identified)", tpl.name.trim_end_matches(" (template)"));
     af.normalised.sigma = Some(sig);
     for (k, srf) in af.surfaces.iter_mut().enumerate() {
         srf.sigma_accel_rad_s2_per_rad = Some(ssig[k]);
-        srf.lag_s = tau;
+        srf.lag_s = sv.lag_s;
+        srf.delay_s = sv.delay_s;
     }
 }
 
@@ -156,7 +160,7 @@ pub fn assemble(
     plan: &Plan,
     tpl: &Template,
     p: &IdentifyParams,
-    tau: f64,
+    servo: Servo,
 ) -> Result<Identified, IdentifyError> {
     let ns = tpl.surfaces.len();
     let mut af = tpl.clone();
@@ -208,7 +212,7 @@ pub fn assemble(
             });
         }
     }
-    finish(&mut af, tpl, sig, &ssig, tau);
+    finish(&mut af, tpl, sig, &ssig, servo);
     let kept = plan
         .kept
         .iter()
@@ -219,8 +223,10 @@ pub fn assemble(
         .collect();
     Ok(Identified {
         airframe: af,
-        lag_s: tau,
+        lag_s: servo.lag_s,
         lag_fitted: p.fit_lag,
+        delay_s: servo.delay_s,
+        delay_fitted: p.fit_delay,
         axes,
         params,
         kept,

@@ -17,7 +17,9 @@
 //! ≈ 0.59·fs/(2h+1) (h = 3 at 40 Hz: ≈ 3.4 Hz; the unit test below checks it). A window that spans a gap (> 2.5 × the median step between two
 //! neighbours) or an invalid sample yields no row. Servo lag: first order, exact discretisation
 //! on the actual steps with the command held from one sample to the next (zero-order hold:
-//! a logged command acts from its sample on), started at the first deflection.
+//! a logged command acts from its sample on), started at the first deflection. Servo delay
+//! (dead time, s) before the lag: the lag is fed the held command delayed by exactly d, a
+//! change falling inside a step splits that step (see [`delayed_lag`]).
 
 use super::{Series, Template};
 use crate::Vec3;
@@ -37,6 +39,58 @@ pub struct Regressors {
 /// Number of regressor columns for n surfaces.
 pub fn n_columns(n_surfaces: usize) -> usize {
     4 + n_surfaces + 2
+}
+
+/// Servo model of every surface: transport delay then first-order lag (both s, ≥ 0).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Servo {
+    pub delay_s: f64,
+    pub lag_s: f64,
+}
+
+/// Delay then first-order lag, exact for a zero-order-held command: the lag sees
+/// `u(t − delay)` (the logged command held from its stamp to the next), switching inside a
+/// step where a delayed command change falls; `u[0]` before the first. With `delay_s = 0` the
+/// operations are those of [`lag`].
+pub fn delayed_lag(time_s: &[f64], u: &[f64], servo: Servo) -> Vec<f64> {
+    let d = servo.delay_s;
+    if d <= 0.0 {
+        return lag(time_s, u, servo.lag_s);
+    }
+    let n = u.len().min(time_s.len());
+    let mut y = u[..n].to_vec();
+    let mut j = 0; // newest command stamped ≤ (current time − d)
+    let mut x = u.first().copied().unwrap_or(0.0);
+    for k in 1..n {
+        let mut a = time_s[k - 1];
+        while j + 1 < n && time_s[j + 1] + d <= a + 1e-9 {
+            j += 1;
+        }
+        loop {
+            let next = if j + 1 < n {
+                time_s[j + 1] + d
+            } else {
+                f64::INFINITY
+            };
+            let end = next.min(time_s[k]);
+            x = lag_step(x, u[j], (end - a).max(0.0), servo.lag_s);
+            a = end;
+            if next >= time_s[k] - 1e-9 {
+                break;
+            }
+            j += 1;
+        }
+        y[k] = x;
+    }
+    y[0] = u.first().copied().unwrap_or(0.0);
+    y
+}
+
+fn lag_step(x: f64, u: f64, dt: f64, tau_s: f64) -> f64 {
+    if tau_s <= 0.0 {
+        return u;
+    }
+    x + (1.0 - (-dt / tau_s).exp()) * (u - x)
 }
 
 /// First-order lag with time constant `tau_s` (0 = none) on the actual time steps.
@@ -96,11 +150,11 @@ fn median_step(t: &[f64]) -> f64 {
 }
 
 /// Raw (unsmoothed) regressor rows and targets' gyroscopic term at every sample.
-fn raw_rows(s: &Series, tpl: &Template, tau_s: f64) -> (Vec<Vec<f64>>, Vec<Vec3>) {
+fn raw_rows(s: &Series, tpl: &Template, servo: Servo) -> (Vec<Vec<f64>>, Vec<Vec3>) {
     let lagged: Vec<Vec<f64>> = s
         .deflection_rad
         .iter()
-        .map(|d| lag(&s.time_s, d, tau_s))
+        .map(|d| delayed_lag(&s.time_s, d, servo))
         .collect();
     let n = &tpl.normalised;
     let (v0, r0) = (n.reference_airspeed_m_s, n.reference_density_kg_m3);
@@ -136,15 +190,15 @@ fn integrate(t: &[f64], rows: &[Vec<f64>]) -> Vec<Vec<f64>> {
     out
 }
 
-/// Build the regressors with servo lag `tau_s` and half window `h`.
+/// Build the regressors with the servo model (delay, lag) and half window `h`.
 ///
 /// Alignment: the target is the differentiator D applied to the gyro, D[x] ≈ K * ẋ for the
 /// differentiator's implied smoothing kernel K; every regressor φ is D applied to its running
 /// integral, D[∫φ] ≈ K * φ: the same kernel on both sides of the linear model, so no phase or
 /// gain difference between them at any frequency (up to the trapezoid rule).
-pub fn regressors(s: &Series, tpl: &Template, tau_s: f64, h: usize) -> Regressors {
+pub fn regressors(s: &Series, tpl: &Template, servo: Servo, h: usize) -> Regressors {
     let max_step = 2.5 * median_step(&s.time_s);
-    let (raw, gyro) = raw_rows(s, tpl, tau_s);
+    let (raw, gyro) = raw_rows(s, tpl, servo);
     let gyro_rows: Vec<Vec<f64>> = gyro.iter().map(|g| vec![g[0], g[1], g[2]]).collect();
     let (int_rows, int_gyro) = (integrate(&s.time_s, &raw), integrate(&s.time_s, &gyro_rows));
     let mut out = Regressors::default();
@@ -174,6 +228,45 @@ pub fn regressors(s: &Series, tpl: &Template, tau_s: f64, h: usize) -> Regressor
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn delayed_lag_shifts_a_held_step_by_a_fraction_of_a_sample() {
+        let t: Vec<f64> = (0..8).map(|k| k as f64 * 0.025).collect();
+        let u = [0.0, 0.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0];
+        // No lag, delay 1.6 samples: the step held from t2 = 0.05 s is seen from 0.09 s.
+        let y = delayed_lag(
+            &t,
+            &u,
+            Servo {
+                delay_s: 0.04,
+                lag_s: 0.0,
+            },
+        );
+        assert_eq!(y[..4], [0.0; 4]);
+        assert_eq!(y[4], 1.0);
+        // With a lag: at t4 = 0.1 s it has run 0.01 s on the step, at t5 0.035 s.
+        let tau = 0.05;
+        let y = delayed_lag(
+            &t,
+            &u,
+            Servo {
+                delay_s: 0.04,
+                lag_s: tau,
+            },
+        );
+        assert!(y[3].abs() < 1e-12);
+        assert!((y[4] - (1.0 - (-0.01f64 / tau).exp())).abs() < 1e-9, "{y:?}");
+        assert!(
+            (y[5] - (1.0 - (-0.035f64 / tau).exp())).abs() < 1e-9,
+            "{y:?}"
+        );
+        // Zero delay: the lag alone.
+        let s = Servo {
+            delay_s: 0.0,
+            lag_s: tau,
+        };
+        assert_eq!(delayed_lag(&t, &u, s), lag(&t, &u, tau));
+    }
 
     #[test]
     fn quadratic_is_differentiated_exactly_on_jittered_times() {

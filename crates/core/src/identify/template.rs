@@ -55,6 +55,9 @@ pub struct TemplateSurface {
     pub rate_limit_rad_s: f64,
     /// First-order servo lag τ (s); used when the lag is not fitted.
     pub lag_s: f64,
+    /// Servo transport delay (s), before the lag; used when the delay is not fitted.
+    #[serde(default)]
+    pub delay_s: f64,
     pub servo: ServoCalibration,
 }
 
@@ -120,6 +123,10 @@ impl Template {
             }
             if !(s.lag_s.is_finite() && s.lag_s >= 0.0) {
                 return Err(bad(k("lag_s"), "must be finite and >= 0"));
+            }
+            if !(s.delay_s.is_finite() && (0.0..=crate::airframe::MAX_DELAY_S).contains(&s.delay_s))
+            {
+                return Err(bad(k("delay_s"), "must be finite, 0..=0.25 s"));
             }
             let c = &s.servo;
             if !(c.min_us < c.trim_us && c.trim_us < c.max_us && c.max_deflection_rad > 0.0) {

@@ -41,10 +41,16 @@ fn truth() -> Template {
     Template::from_toml_str(TEMPLATE).unwrap()
 }
 
-/// Fly `model` for `secs` at 1 kHz with a true servo lag, sampled at 40 Hz.
+/// True servo transport delay (s) and lag (s) of [`fly`].
+const TRUE_DELAY_S: f64 = 0.04;
+const TRUE_LAG_S: f64 = 0.06;
+
+/// Fly `model` for `secs` at 1 kHz with a true servo delay and lag, sampled at 40 Hz.
 fn fly(model: &Template, secs: f64, excite: bool, seed: u64) -> Series {
     let mut rng = StdRng::seed_from_u64(seed);
-    let (dt, every, tau) = (0.001, 25, 0.06);
+    let (dt, every, tau) = (0.001, 25, TRUE_LAG_S);
+    let delay_steps = (TRUE_DELAY_S / dt).round() as usize;
+    let mut history: Vec<[f64; 3]> = Vec::new();
     let n = &model.normalised;
     let mut x = Vec3::zeros();
     let (mut cmd, mut act) = ([0.0f64; 3], [0.0f64; 3]);
@@ -62,7 +68,11 @@ fn fly(model: &Template, secs: f64, excite: bool, seed: u64) -> Series {
                 // Switch on the 40 Hz sample grid, as a logged command is seen.
                 next_switch[j] = t + 0.025 * rng.gen_range(12..48) as f64;
             }
-            act[j] += (1.0 - (-dt / tau).exp()) * (cmd[j] - act[j]);
+        }
+        history.push(cmd);
+        let late = history[k.saturating_sub(delay_steps)];
+        for j in 0..3 {
+            act[j] += (1.0 - (-dt / tau).exp()) * (late[j] - act[j]);
         }
         let v = 25.0 + 4.0 * (0.05 * t).sin();
         let rho = 1.2;
@@ -120,7 +130,13 @@ fn recovers_a_known_model_within_5_percent() {
     let id = fit(&series, &tpl, &Options::default()).unwrap();
     eprintln!("{}", id.table());
     assert!(id.kept.is_empty(), "{:?}", id.kept);
-    assert!((id.lag_s - 0.06).abs() < 0.021, "lag {}", id.lag_s);
+    assert!((id.lag_s - TRUE_LAG_S).abs() < 0.021, "lag {}", id.lag_s);
+    assert!(
+        (id.delay_s - TRUE_DELAY_S).abs() < 0.011,
+        "delay {}",
+        id.delay_s
+    );
+    assert!(id.airframe.surfaces.iter().all(|s| s.delay_s == id.delay_s));
     let got = &id.airframe;
     for i in 0..3 {
         for j in 0..3 {
