@@ -42,6 +42,10 @@ pub fn all_params() -> impl Iterator<Item = &'static ParamSpec> {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ReferenceSource {
+    /// `script` beside the built-in SITL, `hold` beside any other autopilot: the scripted
+    /// manoeuvre is a test profile for the simulator, not something to fly a real aircraft
+    /// with (beside ArduPlane in GUIDED it flew the aircraft into the ground).
+    Auto,
     /// Seed 000 §5's attitude profile (scaled), started when the companion engages.
     Script,
     /// Hold the attitude measured when the companion engages.
@@ -112,8 +116,8 @@ mavftc_core::param_set! {
             "limit on each axis of the corrected rate setpoint sent";
         attitude_lead_s: f64 = 0.2, "s", [0.01, 2],
             "attitude mode: the target is the attitude reached after this time at the corrected rates";
-        reference: ReferenceSource = ReferenceSource::Script, "-", [0, 1],
-            "rates/attitude reference: \"script\" (seed-000 §5 profile scaled by reference_scale) or \"hold\" (attitude at engagement)";
+        reference: ReferenceSource = ReferenceSource::Auto, "-", [0, 2],
+            "rates/attitude reference: \"script\" (seed-000 §5 profile scaled by reference_scale), \"hold\" (attitude at engagement) or \"auto\" (script beside the built-in SITL, hold beside any other autopilot)";
         reference_scale: f64 = 0.3, "-", [0, 1],
             "scale on the scripted seed-000 §5 attitude profile (1 = the paper's)";
         reference_from_boot: bool = false, "bool", [0, 1],

@@ -187,6 +187,10 @@ impl Companion {
             autopilot_target: self.ingest.fresh_target(t.sample_us, REFERENCE_MAX_AGE_S),
             pid_desired: self.ingest.pid_desired(REFERENCE_MAX_AGE_S),
             nav_attitude: self.ingest.nav_attitude(REFERENCE_MAX_AGE_S),
+            builtin_sitl: matches!(
+                self.ingest.autopilot(),
+                Some((_, _, AutopilotKind::MavftcSitl))
+            ),
         };
         let reference = self.reference.step(&input, t);
         self.latest.reference = reference;

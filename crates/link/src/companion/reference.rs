@@ -42,6 +42,8 @@ pub struct ReferenceIn {
     pub pid_desired: [Option<f64>; 3],
     /// NAV_CONTROLLER_OUTPUT demanded (roll, pitch) (rad), if fresh.
     pub nav_attitude: Option<(f64, f64)>,
+    /// Whether the autopilot is the built-in SITL (`reference = "auto"` scripts only there).
+    pub builtin_sitl: bool,
 }
 
 /// Oldest autopilot demand used as the monitor reference (s, autopilot clock).
@@ -176,7 +178,8 @@ impl Stage for ReferenceStage {
         }
         match self.p.reference {
             ReferenceSource::Script => self.script(t.sample_us),
-            ReferenceSource::Hold => self.hold(input.attitude),
+            ReferenceSource::Auto if input.builtin_sitl => self.script(t.sample_us),
+            ReferenceSource::Hold | ReferenceSource::Auto => self.hold(input.attitude),
         }
     }
 }
@@ -205,6 +208,7 @@ mod tests {
             autopilot_target: None,
             pid_desired: [None; 3],
             nav_attitude: None,
+            builtin_sitl: true,
         };
         assert_eq!(r.step(&i, t()).rates_rad_s, y);
         assert_eq!(r.source(), MonitorSource::Gyro);
