@@ -42,27 +42,6 @@ struct Collected {
     armed: Vec<(u64, bool)>,
 }
 
-fn servo_pwm(m: &crate::dialect::SERVO_OUTPUT_RAW_DATA) -> [u16; 16] {
-    [
-        m.servo1_raw,
-        m.servo2_raw,
-        m.servo3_raw,
-        m.servo4_raw,
-        m.servo5_raw,
-        m.servo6_raw,
-        m.servo7_raw,
-        m.servo8_raw,
-        m.servo9_raw,
-        m.servo10_raw,
-        m.servo11_raw,
-        m.servo12_raw,
-        m.servo13_raw,
-        m.servo14_raw,
-        m.servo15_raw,
-        m.servo16_raw,
-    ]
-}
-
 fn collect<I: IntoIterator<Item = (u64, MavHeader, MavMessage)>>(msgs: I) -> Collected {
     let mut c = Collected::default();
     let mut offset: Option<i64> = None;
@@ -82,7 +61,7 @@ fn collect<I: IntoIterator<Item = (u64, MavHeader, MavMessage)>>(msgs: I) -> Col
                 c.scaled_imu.push((t, g, a));
             }
             MavMessage::SERVO_OUTPUT_RAW(m) if m.port == 0 => {
-                c.servo.push((m.time_usec as u64, servo_pwm(&m)))
+                c.servo.push((m.time_usec as u64, crate::mapping::servo_channels(&m)))
             }
             MavMessage::VFR_HUD(m) => {
                 if let Some(t) = vt(log_us, offset) {

@@ -350,7 +350,7 @@ fn attitude(m: &d::ATTITUDE_DATA) -> Result<Inbound, Reject> {
 }
 
 /// Pulse widths (µs) of channels 1..=16 of a SERVO_OUTPUT_RAW.
-pub(super) fn servo_channels(m: &d::SERVO_OUTPUT_RAW_DATA) -> [u16; 16] {
+pub fn servo_channels(m: &d::SERVO_OUTPUT_RAW_DATA) -> [u16; 16] {
     [
         m.servo1_raw,
         m.servo2_raw,
