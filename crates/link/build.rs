@@ -6,7 +6,13 @@ fn main() {
     let dir =
         PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR"))
             .join("../../dialect");
-    for f in ["mavftc.xml", "ardupilot_subset.xml", "common.xml", "standard.xml", "minimal.xml"] {
+    for f in [
+        "mavftc.xml",
+        "ardupilot_subset.xml",
+        "common.xml",
+        "standard.xml",
+        "minimal.xml",
+    ] {
         println!("cargo:rerun-if-changed={}", dir.join(f).display());
     }
     let out = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets OUT_DIR"));

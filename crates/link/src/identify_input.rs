@@ -60,9 +60,9 @@ fn collect<I: IntoIterator<Item = (u64, MavHeader, MavMessage)>>(msgs: I) -> Col
                 let a = Vec3::new(m.xacc as f64, m.yacc as f64, m.zacc as f64) * 9.80665e-3;
                 c.scaled_imu.push((t, g, a));
             }
-            MavMessage::SERVO_OUTPUT_RAW(m) if m.port == 0 => {
-                c.servo.push((m.time_usec as u64, crate::mapping::servo_channels(&m)))
-            }
+            MavMessage::SERVO_OUTPUT_RAW(m) if m.port == 0 => c
+                .servo
+                .push((m.time_usec as u64, crate::mapping::servo_channels(&m))),
             MavMessage::VFR_HUD(m) => {
                 if let Some(t) = vt(log_us, offset) {
                     c.airspeed.push((t, m.airspeed as f64));

@@ -255,7 +255,10 @@ mod tests {
             },
         );
         assert!(y[3].abs() < 1e-12);
-        assert!((y[4] - (1.0 - (-0.01f64 / tau).exp())).abs() < 1e-9, "{y:?}");
+        assert!(
+            (y[4] - (1.0 - (-0.01f64 / tau).exp())).abs() < 1e-9,
+            "{y:?}"
+        );
         assert!(
             (y[5] - (1.0 - (-0.035f64 / tau).exp())).abs() < 1e-9,
             "{y:?}"

@@ -18,8 +18,8 @@ use super::reference::{ReferenceIn, REFERENCE_MAX_AGE_S};
 use super::reports::{self, ReportIn};
 use super::supervisor::SupervisorIn;
 use super::{Companion, Stage, Time};
-use crate::mapping::AutopilotKind;
 use crate::dialect::MavMessage;
+use crate::mapping::AutopilotKind;
 use mavftc_core::model::FlightCondition;
 use mavftc_sitl::Vec3;
 

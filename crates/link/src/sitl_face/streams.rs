@@ -119,10 +119,7 @@ impl SitlAutopilot {
             )),
             ids::HEARTBEAT => out.push(mapping::sitl_heartbeat(self.mode() as u32, true)),
             ids::VFR_HUD => out.push(mapping::vfr_hud(
-                self.ap
-                    .airframe()
-                    .flight
-                    .map_or(0.0, |f| f.airspeed_m_s),
+                self.ap.airframe().flight.map_or(0.0, |f| f.airspeed_m_s),
                 0.0,
                 0.5,
             )),
