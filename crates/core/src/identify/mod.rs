@@ -30,8 +30,10 @@
 //! 5. refusal: too few samples, an axis whose rate or whose main surface (largest template
 //!    |B_ij|) is not excited → `NotExcited` with one line per axis;
 //! 6. servo model: one delay d and one lag τ for all surfaces, the grid (0…`delay_grid_max_s`)
-//!    × (0…`lag_grid_max_s`) minimising the sum over axes of the fit part's residual variance /
-//!    target variance (or the template's largest `delay_s` / `lag_s` when not fitted);
+//!    × (0…`lag_grid_max_s`) maximising the fit part's Gaussian likelihood with one unknown
+//!    noise variance per axis, i.e. minimising Σ_axes ln(residual variance) (scale-free: the
+//!    roll axis that the servo model shapes is not outvoted by a worse-modelled pitch axis), or
+//!    the template's largest `delay_s` / `lag_s` when not fitted;
 //! 7. per axis, Huber-IRLS least squares ([`regress`]); held-out residual RMS, R², NRMSE.
 
 mod output;

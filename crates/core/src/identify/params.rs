@@ -19,13 +19,13 @@ crate::param_set! {
             "half width h of the centred Savitzky-Golay window (2h+1 samples, quadratic)";
         fit_lag: bool = true, "bool", [0, 1],
             "choose the servo lag by a grid on the fit segment (false: template lag_s)";
-        lag_grid_step_s: f64 = 0.02, "s", [0.001, 1.0],
+        lag_grid_step_s: f64 = 0.01, "s", [0.001, 1.0],
             "step of the servo-lag grid";
         lag_grid_max_s: f64 = 0.2, "s", [0.0, 2.0],
             "largest servo lag tried (the grid starts at 0)";
         fit_delay: bool = true, "bool", [0, 1],
             "choose the servo transport delay by a grid on the fit segment (false: template delay_s)";
-        delay_grid_step_s: f64 = 0.02, "s", [0.001, 0.25],
+        delay_grid_step_s: f64 = 0.01, "s", [0.001, 0.25],
             "step of the servo-delay grid";
         delay_grid_max_s: f64 = 0.1, "s", [0.0, 0.25],
             "largest servo delay tried (the grid starts at 0; below one step: 0 alone)";

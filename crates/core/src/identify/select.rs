@@ -256,13 +256,11 @@ pub fn lag_cost(r: &Regressors, s: &Split, plan: &Plan, tpl: &Template, p: &Iden
                 return f64::INFINITY;
             };
             let e = &y - &x * DVector::from_vec(f.theta);
-            let m = y.mean();
-            let var_y = y.iter().map(|v| (v - m) * (v - m)).sum::<f64>();
-            if var_y > 0.0 {
-                e.norm_squared() / var_y
-            } else {
-                0.0
-            }
+            let n = e.len().max(1) as f64;
+            // Σ ln(residual variance): the Gaussian log-likelihood with each axis's noise
+            // variance profiled out, so a relative improvement counts alike on every axis
+            // (a sum of variances lets the worst-modelled axis choose the servo).
+            (e.norm_squared() / n).max(f64::MIN_POSITIVE).ln()
         })
         .sum()
 }

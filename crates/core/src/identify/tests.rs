@@ -210,5 +210,5 @@ fn params_reject_an_empty_lag_grid() {
         ..IdentifyParams::default()
     };
     assert!(p.validate().is_err());
-    assert_eq!(IdentifyParams::default().lag_grid_s(0.1).len(), 11);
+    assert_eq!(IdentifyParams::default().lag_grid_s(0.1).len(), 21);
 }
