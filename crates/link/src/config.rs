@@ -54,6 +54,24 @@ pub enum ReferenceSource {
 
 impl ParamValue for ReferenceSource {}
 
+/// Which detection floor the companion's diagnoser is built with (`companion.floor`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FloorMode {
+    /// `adaptive` beside an external autopilot (ArduPilot, PX4), `fixed` beside the built-in
+    /// SITL, whose plant the airframe file describes (decided at the first gyro sample with
+    /// a known autopilot).
+    Auto,
+    /// The `[diagnosis]` parameters as given.
+    Fixed,
+    /// `diagnosis.noise_adapt` on and the servo-lag allowance `companion.servo_lag_uncertainty_s`:
+    /// the floor learns the flight's nominal scatter (gusts, thrust, servo dynamics no model
+    /// of a real aircraft holds).
+    Adaptive,
+}
+
+impl ParamValue for FloorMode {}
+
 /// A file path parameter (a TOML string; empty = none). Holds no number to range-check.
 #[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(transparent)]
@@ -106,6 +124,10 @@ mavftc_core::param_set! {
             "also compare the gyro with the ATTITUDE of an ArduPilot or PX4 autopilot (their EKF integrates the same gyro, so a bias is hidden and the skew between the two 25-50 Hz streams raises false alarms); the built-in SITL's attitude, independent of its gyro, is always used";
         airspeed_scheduling: bool = true, "bool", [0, 1],
             "schedule the observer's and diagnoser's model at the autopilot's VFR_HUD airspeed, the air density (SCALED_PRESSURE, else ISA sea level) and the sample's specific force: damping ∝ ρV, control and constant moments ∝ ρV² about the airframe's reference V0, ρ0 (off: the model stays at V0, ρ0)";
+        floor: FloorMode = FloorMode::Auto, "-", [0, 2],
+            "diagnoser floor: \"fixed\" ([diagnosis] as given), \"adaptive\" (diagnosis.noise_adapt on, the settling of the flight-phase gate as its calibration, and the servo-lag allowance below) or \"auto\" (adaptive beside ArduPilot/PX4, fixed beside the built-in SITL)";
+        servo_lag_uncertainty_s: f64 = 0.05, "s", [0, 1],
+            "the adaptive floor's servo-lag allowance (diagnosis.servo_lag_uncertainty_s): a real servo may trail the airframe's servo model by one further lag of this time constant";
         phase_settle_s: f64 = 5.0, "s", [0, 120],
             "flight-phase gate: once armed, in the air, above min_airspeed_m_s and with a healthy EKF, the detector waits this long (autopilot time) before judging: the take-off transient is over and the estimators, restarted then, have converged; not waited when the companion starts with the vehicle already flying";
         phase_stale_s: f64 = 3.0, "s", [0.1, 60],

@@ -129,4 +129,8 @@ pub trait Diagnoser: Send {
     /// condition for the following steps; without a call the airframe's reference condition
     /// holds. Must not allocate; a no-op for diagnosers without a model.
     fn set_condition(&mut self, condition: &FlightCondition);
+    /// Calibrating (e.g. while a flight-phase gate settles, its output discarded): learn the
+    /// flight's nominal scatter whatever the detection says; when it ends, the detection starts
+    /// from a fresh debounce with what was learnt. A no-op for diagnosers that learn nothing.
+    fn set_calibrating(&mut self, _on: bool) {}
 }

@@ -18,6 +18,14 @@
 //!       or residual > strong_ratio (σ + margin) for strong_hold_s
 //! ```
 //!
+//! With `noise_adapt` (off by default; the companion turns it on beside a real autopilot,
+//! `companion.floor`) the floor is per axis, `σ_i = max(σ, noise_k · s_i) + margin`
+//! with s_i the learnt nominal RMS of f̂_lp on axis i, and the residual is measured in units
+//! of it (a distance after scaling each axis by 1/σ_i, compared with 1). Off, σ_i = σ + margin
+//! on every axis and the test is the one above. Each σ_i is then widened by the servo-lag
+//! allowance `|(B u)_i − (B u)_slow,i|`, (B u)_slow the control term through a further
+//! first-order lag of `servo_lag_uncertainty_s` (non-zero only while the command moves).
+//!
 //! The second, shorter debounce is for excursions far above the threshold (a hard-over, a
 //! large stuck angle): the hold time exists to ride out noise and transients that cross the
 //! threshold, and those stay near it.
@@ -29,6 +37,20 @@
 //! (faults faster than the network can follow).
 //!
 //! Defaults and why:
+//! - noise adaptation off: on the built-in SITL and in the arena the airframe is the plant's
+//!   and σ bounds its disturbance; a learnt floor there costs sensitivity to slowly
+//!   building faults (a 50 % loss of effectiveness, whose signature grows with the command,
+//!   is learnt before it is declared). When on: τ 30 s, k 6, clip 3: the scatter of f̂_lp in nominal flight is heavy-tailed
+//!   (bursts of 3-5 × its RMS in turbulence on ArduPlane SITL's shared nominal logs, the dev
+//!   data these were chosen on); 30 s is long against a detection (≤ 0.25 s) and short
+//!   against a change of weather; the clip bounds what one excursion teaches; outside a
+//!   calibration the learnt RMS rises at most ×2 per second, so a fault raises its own floor
+//!   by at most 7 % in the first 0.1 s (without that limit an undeclared fault's samples teach
+//!   the floor faster than it is declared: the arena's hard-overs were all missed).
+//! - servo-lag allowance 0 (off; the companion's adaptive floor uses 50 ms): 50 ms is the order of a hobby servo's slew over a step of a tenth of
+//!   its throw (ArduPilot SITL's 0.14 s per 60°); on the shared ArduPlane logs a mode
+//!   change's aileron step left a 4 rad/s² transient of f̂ for ≈ 0.1 s with the identified
+//!   delay + lag alone.
 //! - σ = 0.2 rad/s²: the largest turbulence level of the arena suites (seed 000's 0.5 is
 //!   a proof bound; with it only faults above ≈ 0.8 rad/s² are detectable).
 //! - margin 0.12 rad/s²: on top of σ, the estimation noise of f̂_lp that is not
@@ -89,6 +111,24 @@ crate::param_set! {
             "disturbance bound σ (‖r‖ ≤ σ) used by the threshold and r0 = κσ";
         margin_rad_s2: f64 = 0.12, "rad/s²", [0.0, 100.0],
             "margin for the estimation noise of the low-passed f̂";
+        /// The allowance that the data supports: on a real aircraft the nominal scatter of f̂
+        /// (unmodelled gusts, thrust, servo dynamics) is a property of the flight, not a
+        /// constant; see `diagnose::residual` for the estimator and its freeze.
+        noise_adapt: bool = false, "bool", [0, 1],
+            "learn each axis's nominal scatter of f̂_lp online (winsorised, exponentially weighted RMS, frozen while a detection stands) and raise that axis's floor to noise_k × it when above σ";
+        noise_tau_s: f64 = 30.0, "s", [0.1, 3600.0],
+            "time constant of the learnt scatter (well above any detection time, so a fault is not learnt before it is declared)";
+        noise_k: f64 = 6.0, "-", [1.0, 100.0],
+            "an axis's floor is max(σ, noise_k × its learnt RMS) + margin";
+        noise_rise_per_s: f64 = 2.0, "1/s", [1.0, 1000.0],
+            "outside calibration the learnt RMS rises at most by this factor per second (a fault cannot teach itself into the floor within a detection time: +7 % in 0.1 s); it falls as fast as the average";
+        noise_clip: f64 = 3.0, "-", [1.0, 100.0],
+            "one sample enters the learnt scatter clipped at noise_clip × the axis's current floor (an excursion raises it by a bounded amount)";
+        /// The servo model (delay, lag) is an approximation: a real servo's rate limit and
+        /// filtering make a commanded step arrive later than modelled; this bounds that error
+        /// by the change of B u over one further lag, so it is 0 while the command is steady.
+        servo_lag_uncertainty_s: f64 = 0.0, "s", [0.0, 1.0],
+            "each axis's floor is widened by |B u − B u slowed by one further first-order lag of this time constant|: the servo may be this much slower than modelled (0 = off)";
         rel_error_a: f64 = 0.2, "-", [0.0, 2.0],
             "relative model error ρ_A on the rate-damping part I⁻¹ D y of A(y) y";
         /// A common factor on the whole inertia leaves this part exact, unequal errors on its

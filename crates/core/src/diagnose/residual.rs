@@ -26,6 +26,29 @@
 //! triangle bound `‖f̂‖ > σ + margin + ρ_A‖D‖ + ρ_G‖G‖ + ρ_B‖B u‖` for faults that do not line
 //! up with the model terms, and never looser. The reported threshold on ‖f̂‖ is
 //! `‖f̂‖ − res + σ + margin`.
+//!
+//! Noise-adaptive floor (`noise_adapt`): each axis's nominal scatter s_i of f̂_lp is learnt
+//! online, `m_i ← m_i + a (min(|f_i|, c σ_i)² − m_i)`, `w ← w + a (1 − w)`, `s_i² = m_i / w`,
+//! `a = 1 − exp(−dt/τ)`, c = `noise_clip` (w removes the start's bias towards 0: until τ has
+//! passed s_i is the plain RMS of the samples so far); outside a calibration the s_i in force
+//! rises at most by `noise_rise_per_s` per second (from σ/k up), falls at once,
+//! skipped while a detection stands unless calibrating ([`ResidualDetector::set_calibrating`]:
+//! a flight-phase gate's settling, whose output is discarded; its end restarts the debounce)
+//! (a declared fault is never learnt; an undeclared one is
+//! learnt at most with the weight of τ = `noise_tau_s`). It is kept across [`reset`]: it
+//! describes the flight's conditions, not the estimator's state. Each axis's floor is
+//! `σ_i = max(σ, noise_k s_i) + margin`; the test scales axis i by 1/σ_i and compares the
+//! zonotope distance there with 1 (with equal σ_i this is exactly the test above).
+//!
+//! The ball test's radius scales with the largest floor's growth over σ + margin (r0 = κσ is
+//! proportional to the disturbance bound).
+//!
+//! The servo-lag allowance widens σ_i by `|(B u)_i − (B u)_slow,i|` (see
+//! [`super::params`]): the real surface may trail the model's by one further lag. While f̂ is
+//! out of the set without the allowance, the allowance can only shrink, so a command that
+//! reacts to a fault (the autopilot's loop, the FTC's compensation) never raises the floor the
+//! fault is judged by.
+//!
 //! A second, independent test uses seed 000's ball: ‖e_m‖ > ball_factor · κσ + ball_noise
 //! (the noise term because κσ bounds the disturbance's share of e_m, not the gyro noise).
 
@@ -160,6 +183,30 @@ pub struct ResidualOut {
 /// Debounced residual test. No allocation.
 #[derive(Debug, Clone)]
 pub struct ResidualDetector {
+    sigma_rad_s2: f64,
+    margin_rad_s2: f64,
+    adapt: bool,
+    noise_tau_s: f64,
+    noise_k: f64,
+    noise_clip: f64,
+    noise_rise_per_s: f64,
+    /// The learnt RMS in force per axis (rad/s²).
+    noise_rms: Vec3,
+    /// Learning regardless of the detection, see [`ResidualDetector::set_calibrating`].
+    calibrating: bool,
+    /// Exponentially weighted sum of f̂_lp² per axis ((rad/s²)²), not yet normalised.
+    noise_ms: Vec3,
+    /// The weight that sum has gathered (→ 1): the mean square is `noise_ms / noise_w`, the
+    /// plain mean over the flight so far until τ has passed (no bias towards 0 at the start).
+    noise_w: f64,
+    /// Current per-axis floor σ_i (rad/s²), without the servo-lag allowance.
+    floor_axis: Vec3,
+    /// Time constant of the servo-lag allowance (s); 0 = off.
+    servo_lag_s: f64,
+    /// The control term through that further lag (rad/s²); None after a reset.
+    control_slow: Option<Vec3>,
+    /// The servo-lag allowance in force (rad/s² per axis).
+    servo_allow: Vec3,
     rho_a: f64,
     rho_g: f64,
     rho_b: f64,
@@ -180,7 +227,23 @@ impl ResidualDetector {
     /// `ball_rad_s` is the ‖e_m‖ limit (ball_factor · r0 + ball_noise; ∞ disables it; so does
     /// ball_factor = 0).
     pub fn new(p: &DiagnosisParams, ball_rad_s: f64) -> Self {
+        let floor = p.sigma_rad_s2 + p.margin_rad_s2;
         Self {
+            sigma_rad_s2: p.sigma_rad_s2,
+            margin_rad_s2: p.margin_rad_s2,
+            adapt: p.noise_adapt,
+            noise_tau_s: p.noise_tau_s,
+            noise_k: p.noise_k,
+            noise_clip: p.noise_clip,
+            noise_rise_per_s: p.noise_rise_per_s,
+            noise_rms: Vec3::zeros(),
+            calibrating: false,
+            servo_lag_s: p.servo_lag_uncertainty_s,
+            control_slow: None,
+            servo_allow: Vec3::zeros(),
+            noise_ms: Vec3::zeros(),
+            noise_w: 0.0,
+            floor_axis: Vec3::repeat(floor),
             rho_a: p.rel_error_a,
             rho_g: p.rel_error_gyro,
             rho_b: p.rel_error_b,
@@ -203,21 +266,81 @@ impl ResidualDetector {
     }
 
     pub fn reset(&mut self) {
+        self.control_slow = None;
+        self.servo_allow = Vec3::zeros();
         self.above_s = 0.0;
         self.strong_s = 0.0;
         self.below_s = 0.0;
         self.detected = false;
     }
 
-    /// σ + margin (rad/s²).
+    /// σ + margin (rad/s²): the floor without the learnt scatter.
     pub fn floor_rad_s2(&self) -> f64 {
         self.floor_rad_s2
+    }
+
+    /// The current per-axis floor σ_i (rad/s², body FRD).
+    pub fn floor_axis_rad_s2(&self) -> Vec3 {
+        self.floor_axis
+    }
+
+    /// The learnt nominal RMS of f̂_lp per axis (rad/s²).
+    pub fn noise_rms_rad_s2(&self) -> Vec3 {
+        self.noise_rms
+    }
+
+    /// While calibrating the scatter is learnt whatever the detection says; at its end the
+    /// debounce restarts (the learnt scatter kept). Returns true at that end.
+    pub fn set_calibrating(&mut self, on: bool) -> bool {
+        let ended = self.calibrating && !on;
+        self.calibrating = on;
+        if ended {
+            self.reset();
+        }
+        ended
+    }
+
+    /// Learn the scatter from `f` (skipped while a detection stands, unless calibrating) and
+    /// update the floors.
+    fn learn(&mut self, f: &Vec3, dt_s: f64) {
+        if !self.adapt {
+            return;
+        }
+        if (self.calibrating || !self.detected) && dt_s > 0.0 {
+            let a = 1.0 - (-dt_s / self.noise_tau_s).exp();
+            for i in 0..3 {
+                let v = f[i].abs().min(self.noise_clip * self.floor_axis[i]);
+                self.noise_ms[i] += a * (v * v - self.noise_ms[i]);
+            }
+            self.noise_w += a * (1.0 - self.noise_w);
+        }
+        // The average's RMS; in force at once while calibrating, else rising at most by
+        // noise_rise_per_s per second from at least σ / k (where it starts to matter).
+        let avg = if self.noise_w > 0.0 {
+            (self.noise_ms / self.noise_w).map(f64::sqrt)
+        } else {
+            Vec3::zeros()
+        };
+        let base = self.sigma_rad_s2 / self.noise_k;
+        let rise = self.noise_rise_per_s.powf(dt_s.max(0.0));
+        for i in 0..3 {
+            self.noise_rms[i] = if self.calibrating {
+                avg[i]
+            } else {
+                avg[i].min(self.noise_rms[i].max(base) * rise)
+            };
+        }
+        let rms = self.noise_rms;
+        for i in 0..3 {
+            self.floor_axis[i] = self.sigma_rad_s2.max(self.noise_k * rms[i]) + self.margin_rad_s2;
+        }
     }
 
     /// One step: `f` = low-passed f̂, `terms` = the low-passed model terms (damping part
     /// `I⁻¹ D y`, gyroscopic part `−I⁻¹ (y × I y)`, `B u`; rad/s²), `e_m` the observer error
     /// (rad/s).
     pub fn step(&mut self, f: &Vec3, terms: &ModelTerms, e_m: &Vec3, dt_s: f64) -> ResidualOut {
+        self.learn(f, dt_s);
         let res = zonotope_distance(
             f,
             &terms.damping,
@@ -227,14 +350,54 @@ impl ResidualDetector {
             self.rho_b,
             self.rho_g,
         );
+        // Each axis in units of its floor: the distance without and with the servo-lag
+        // allowance (= res / floor when the floors are equal and there is no allowance).
+        let scaled = |floor: &Vec3| {
+            let w = floor.map(|v| 1.0 / v);
+            zonotope_distance(
+                &f.component_mul(&w),
+                &terms.damping.component_mul(&w),
+                &terms.control.component_mul(&w),
+                &terms.gyroscopic.component_mul(&w),
+                self.rho_a,
+                self.rho_b,
+                self.rho_g,
+            )
+        };
+        // The servo-lag allowance: how far B u has moved from its further-lagged copy.
+        let slow = self.control_slow.get_or_insert(terms.control);
+        let fresh = (terms.control - *slow).abs();
+        if self.servo_lag_s > 0.0 && dt_s > 0.0 {
+            *slow += (terms.control - *slow) * (1.0 - (-dt_s / self.servo_lag_s).exp());
+        } else {
+            *slow = terms.control;
+        }
+        // While f̂ is out of the set without the allowance, the allowance may only shrink: a
+        // command that moves with or after f̂ (the autopilot's or the FTC's reaction to a
+        // fault) must not widen the floor the fault is judged by; a command step that came
+        // first (a mode change) carries its allowance through the transient it causes.
+        let servo_allow = if fresh.max() > 0.0 && scaled(&self.floor_axis) > 1.0 {
+            fresh.inf(&self.servo_allow)
+        } else {
+            fresh
+        };
+        self.servo_allow = servo_allow;
+        let res_w = if servo_allow.max() > 0.0 {
+            scaled(&(self.floor_axis + servo_allow))
+        } else {
+            scaled(&self.floor_axis)
+        };
         let fnorm = f.norm();
-        let ball_ratio = e_m.norm() / self.ball_rad_s;
-        let ratio = (res / self.floor_rad_s2).max(ball_ratio);
+        // r0 = κσ grows with the disturbance bound: the ball scales with the largest floor's
+        // growth over σ + margin (1 without a learnt scatter above σ).
+        let ball_scale = (self.floor_axis.max() / self.floor_rad_s2).max(1.0);
+        let ball_ratio = e_m.norm() / (self.ball_rad_s * ball_scale);
+        let ratio = res_w.max(ball_ratio);
         let above = ratio > 1.0;
         self.above_s = held_for(self.above_s, above, dt_s);
         // A strong excursion (the structured residual far above its floor) has its own,
         // shorter debounce; the ball test keeps the normal one.
-        let strong = res > self.strong_ratio * self.floor_rad_s2;
+        let strong = res_w > self.strong_ratio;
         self.strong_s = held_for(self.strong_s, strong, dt_s);
         let held = self.above_s >= self.hold_s - TIME_EPS_S
             || self.strong_s >= self.strong_hold_s - TIME_EPS_S;
@@ -249,7 +412,13 @@ impl ResidualDetector {
         ResidualOut {
             residual_rad_s2: res,
             f_norm_rad_s2: fnorm,
-            threshold_rad_s2: fnorm - res + self.floor_rad_s2,
+            // The ‖f̂‖ at which the test would fire along the residual's present direction
+            // (exact for equal floors); the smallest floor when f̂ is inside the set.
+            threshold_rad_s2: if res_w > 0.0 {
+                fnorm - res + res / res_w
+            } else {
+                fnorm + (self.floor_axis + servo_allow).min()
+            },
             above,
             detected: self.detected,
             above_for_s: self.above_s,
@@ -432,5 +601,149 @@ mod tests {
         let f2 = f + Vec3::new(0.0, 0.0, 0.5);
         let o = d.step(&f2, &t, &Vec3::zeros(), 0.01);
         assert!(o.above && o.f_norm_rad_s2 > o.threshold_rad_s2);
+    }
+
+    /// Seeded pseudo-random scatter in [-1, 1] (xorshift), so the tests are deterministic.
+    fn scatter(state: &mut u64) -> f64 {
+        *state ^= *state << 13;
+        *state ^= *state >> 7;
+        *state ^= *state << 17;
+        (*state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    }
+
+    /// The companion's adaptive floor (`companion.floor`): noise adaptation and a 50 ms
+    /// servo-lag allowance on top of the defaults.
+    fn adaptive() -> DiagnosisParams {
+        DiagnosisParams {
+            noise_adapt: true,
+            servo_lag_uncertainty_s: 0.05,
+            ..DiagnosisParams::default()
+        }
+    }
+
+    #[test]
+    fn calibration_learns_the_scatter_and_keeps_it_quiet() {
+        let p = adaptive();
+        let t = ModelTerms::default();
+        let mut rng = 7u64;
+        // Scatter of ±4 rad/s² on pitch (turbulence), ±0.3 on roll and yaw.
+        let f =
+            |rng: &mut u64| Vec3::new(0.3 * scatter(rng), 4.0 * scatter(rng), 0.3 * scatter(rng));
+        // Without calibration the fixed floor (σ + margin) calls it a fault.
+        let mut fixed = ResidualDetector::new(
+            &DiagnosisParams {
+                noise_adapt: false,
+                ..p
+            },
+            f64::INFINITY,
+        );
+        let mut alarms = 0;
+        for _ in 0..400 {
+            alarms += fixed.step(&f(&mut rng), &t, &Vec3::zeros(), 0.025).detected as usize;
+        }
+        assert!(alarms > 100, "{alarms}");
+        // Two seconds of calibration (a gate's settling), then 60 s judged: no detection.
+        let mut d = ResidualDetector::new(&p, f64::INFINITY);
+        d.set_calibrating(true);
+        for _ in 0..80 {
+            d.step(&f(&mut rng), &t, &Vec3::zeros(), 0.025);
+        }
+        assert!(d.set_calibrating(false));
+        let rms = d.noise_rms_rad_s2();
+        // Uniform on ±a: RMS a/√3.
+        assert!((rms[1] - 4.0 / 3f64.sqrt()).abs() < 0.4, "{rms:?}");
+        for _ in 0..2400 {
+            assert!(!d.step(&f(&mut rng), &t, &Vec3::zeros(), 0.025).detected);
+        }
+        // A persistent 30 rad/s² roll moment (a hard-over) is still declared, in 2 samples.
+        let mut n = 0;
+        while !d
+            .step(
+                &(f(&mut rng) + Vec3::new(30.0, 0.0, 0.0)),
+                &t,
+                &Vec3::zeros(),
+                0.025,
+            )
+            .detected
+        {
+            n += 1;
+            assert!(n < 10);
+        }
+    }
+
+    #[test]
+    fn a_fault_does_not_teach_itself_into_the_floor() {
+        // Judging (not calibrating): a step of 1.5 × the floor on one axis, never learnt
+        // faster than noise_rise_per_s allows, is declared after the hold.
+        let p = adaptive();
+        let t = ModelTerms::default();
+        let mut d = ResidualDetector::new(&p, f64::INFINITY);
+        let floor = d.floor_rad_s2();
+        for _ in 0..1000 {
+            d.step(&Vec3::zeros(), &t, &Vec3::zeros(), 0.004);
+        }
+        let step = Vec3::new(0.0, 0.0, 1.5 * floor);
+        let mut detected_at = None;
+        for k in 0..250 {
+            if d.step(&step, &t, &Vec3::zeros(), 0.004).detected {
+                detected_at = Some(k);
+                break;
+            }
+        }
+        let k = detected_at.expect("declared");
+        assert!(k as f64 * 0.004 <= p.hold_s + 0.01, "{k}");
+        // After 1 s of the fault the floor has risen by at most ×2.
+        for _ in 0..250 {
+            d.step(&step, &t, &Vec3::zeros(), 0.004);
+        }
+        assert!(d.floor_axis_rad_s2()[2] <= 2.0 * floor + 1e-9);
+    }
+
+    #[test]
+    fn the_servo_lag_allowance_covers_a_command_step_not_a_fault() {
+        let p = adaptive();
+        let floor = p.sigma_rad_s2 + p.margin_rad_s2;
+        let dt = 0.025;
+        // A mode change: B u steps by 10 rad/s² on roll; the real servo is slower than the
+        // model, so f̂ shows −(the model's lead), decaying from 4 rad/s² over 0.1 s (beyond
+        // what ρ_B = 0.2 of B u explains).
+        let mut d = ResidualDetector::new(&p, f64::INFINITY);
+        let still = ModelTerms::default();
+        for _ in 0..40 {
+            d.step(&Vec3::zeros(), &still, &Vec3::zeros(), dt);
+        }
+        let moved = ModelTerms {
+            control: Vec3::new(10.0, 0.0, 0.0),
+            ..still
+        };
+        assert!(!d.step(&Vec3::zeros(), &moved, &Vec3::zeros(), dt).above);
+        for k in 0..4 {
+            let f = Vec3::new(-4.0 * 0.8f64.powi(k), 0.0, 0.0);
+            assert!(!d.step(&f, &moved, &Vec3::zeros(), dt).detected, "{k}");
+        }
+        // The same f̂ without the command step is a fault (it is well above the floor).
+        let mut e = ResidualDetector::new(&p, f64::INFINITY);
+        let mut hit = false;
+        for k in 0..4 {
+            let f = Vec3::new(-4.0 * 0.8f64.powi(k), 0.0, 0.0);
+            hit |= e.step(&f, &still, &Vec3::zeros(), dt).detected;
+        }
+        assert!(hit && 4.0 > 3.0 * floor);
+        // A fault first, the command reacting with it: the reaction does not widen the floor.
+        let mut g = ResidualDetector::new(&p, f64::INFINITY);
+        for _ in 0..40 {
+            g.step(&Vec3::zeros(), &still, &Vec3::zeros(), dt);
+        }
+        let f = Vec3::new(-2.0, 0.0, 0.0);
+        assert!(g.step(&f, &still, &Vec3::zeros(), dt).above);
+        let react = ModelTerms {
+            control: Vec3::new(1.0, 0.0, 0.0),
+            ..still
+        };
+        let mut declared = false;
+        for _ in 0..3 {
+            declared |= g.step(&f, &react, &Vec3::zeros(), dt).detected;
+        }
+        assert!(declared);
     }
 }

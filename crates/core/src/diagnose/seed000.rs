@@ -272,6 +272,14 @@ impl Diagnoser for Seed000Diagnoser {
         "seed000"
     }
 
+    fn set_calibrating(&mut self, on: bool) {
+        if self.residual.set_calibrating(on) {
+            // Judging starts: the excursion under way during calibration is not a fault's.
+            self.in_excursion = false;
+            self.baseline = self.f_lp;
+        }
+    }
+
     fn set_condition(&mut self, condition: &crate::model::FlightCondition) {
         self.model = self.model.scheduled(condition);
         self.isolator.set_effectiveness(self.model.b());

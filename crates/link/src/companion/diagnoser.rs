@@ -17,8 +17,10 @@
 //! conditions failing): no step, the diagnosis in force kept; the composition clears it
 //! ([`DiagnoserStage::clear`]) when the gate closes and restarts the stage
 //! ([`DiagnoserStage::reset`]) when its conditions come true. While the gate settles the stage
-//! runs (`run` true) and the composition discards its output, so its warm-up and the
-//! diagnoser's own `arm_s` are over, from a state without the ground phase, when it opens.
+//! runs (`run` true, `calibrating` true) and the composition discards its output, so its
+//! warm-up and the diagnoser's own `arm_s` are over, from a state without the ground phase,
+//! when it opens, and the diagnoser has learnt the flight's nominal scatter (the settling is
+//! its calibration; its detection restarts when the gate opens).
 //!
 //! Which diagnoser runs is `companion.diagnoser`, built by `mavftc_core::build::diagnoser`
 //! on the airframe's control model and surface limits (as the arena builds it). The companion
@@ -26,8 +28,9 @@
 
 use super::estimator::own_dt_s;
 use super::{Stage, Time};
-use crate::config::Config;
+use crate::config::{Config, FloorMode};
 use mavftc_core::build::{self, BuildError};
+use mavftc_core::diagnose::DiagnosisParams;
 use mavftc_core::diagnose::{Diagnoser, Diagnosis, DiagnosisInput};
 use mavftc_core::estimate::Estimate;
 use mavftc_core::model::{ControlModel, FlightCondition};
@@ -49,11 +52,16 @@ pub struct DiagnoserIn {
     pub run: bool,
     /// The gap reset in force (s, `ingest::timing`): a longer own step restarts.
     pub gap_reset_s: f64,
+    /// The gate settles (its output discarded): the diagnoser calibrates
+    /// ([`Diagnoser::set_calibrating`]).
+    pub calibrating: bool,
 }
 
 /// The diagnoser stage.
 pub struct DiagnoserStage {
     diagnoser: Box<dyn Diagnoser>,
+    /// What a rebuild for the adaptive floor needs; None once the floor is decided.
+    pending_floor: Option<PendingFloor>,
     warmup_s: f64,
     /// Diagnosis starts at this sample time (µs) after a start or reset.
     warm_until_us: Option<u64>,
@@ -62,18 +70,52 @@ pub struct DiagnoserStage {
     last_us: Option<u64>,
 }
 
+/// The inputs of the diagnoser's build, kept until `companion.floor = auto` is decided.
+struct PendingFloor {
+    kind: mavftc_core::build::DiagnoserKind,
+    model: ControlModel,
+    limits: Vec<f64>,
+    diagnosis: DiagnosisParams,
+    observer: mavftc_core::params::RbfParams,
+}
+
+/// The `[diagnosis]` parameters of the adaptive floor.
+fn adaptive(cfg: &Config) -> DiagnosisParams {
+    DiagnosisParams {
+        noise_adapt: true,
+        servo_lag_uncertainty_s: cfg.companion.servo_lag_uncertainty_s,
+        ..cfg.diagnosis
+    }
+}
+
 impl DiagnoserStage {
     pub fn new(airframe: &Airframe, cfg: &Config) -> Result<Self, BuildError> {
         let model = ControlModel::from_airframe(airframe);
         let limits: Vec<f64> = airframe.surfaces.iter().map(|s| s.limit_rad).collect();
+        let diagnosis = match cfg.companion.floor {
+            FloorMode::Adaptive => adaptive(cfg),
+            FloorMode::Auto | FloorMode::Fixed => cfg.diagnosis,
+        };
+        let pending_floor = (cfg.companion.floor == FloorMode::Auto).then(|| PendingFloor {
+            kind: cfg.companion.diagnoser,
+            model,
+            limits: limits.clone(),
+            diagnosis: adaptive(cfg),
+            observer: cfg.observer,
+        });
+        // The adaptive build is checked now, so that deciding later cannot fail.
+        if let Some(p) = &pending_floor {
+            build::diagnoser(p.kind, p.model, &p.limits, &p.diagnosis, &p.observer)?;
+        }
         Ok(Self {
             diagnoser: build::diagnoser(
                 cfg.companion.diagnoser,
                 model,
                 &limits,
-                &cfg.diagnosis,
+                &diagnosis,
                 &cfg.observer,
             )?,
+            pending_floor,
             warmup_s: cfg.companion.warmup_s,
             warm_until_us: None,
             diag: Diagnosis::default(),
@@ -86,6 +128,28 @@ impl DiagnoserStage {
     /// The flight condition the diagnoser's model is scheduled at from the next step on.
     pub fn set_condition(&mut self, c: &FlightCondition) {
         self.diagnoser.set_condition(c);
+    }
+
+    /// `companion.floor = auto`: decide once, at the first sample with a known autopilot —
+    /// beside anything but the built-in SITL the diagnoser is rebuilt with the adaptive floor
+    /// (one allocation, before the flight-phase gate has let anything be judged). Returns
+    /// true when it was rebuilt.
+    pub fn decide_floor(&mut self, builtin_sitl: bool) -> bool {
+        let Some(p) = self.pending_floor.take() else {
+            return false;
+        };
+        if builtin_sitl {
+            return false;
+        }
+        match build::diagnoser(p.kind, p.model, &p.limits, &p.diagnosis, &p.observer) {
+            Ok(d) => {
+                self.diagnoser = d;
+                self.reset();
+                true
+            }
+            // Checked at construction; keep the fixed floor if it ever fails.
+            Err(_) => false,
+        }
     }
 
     pub fn reset(&mut self) {
@@ -126,6 +190,7 @@ impl Stage for DiagnoserStage {
             surfaces_rad: input.u,
             attitude_rad: input.attitude,
         };
+        self.diagnoser.set_calibrating(input.calibrating);
         if time_us >= warm {
             self.diag = self.diagnoser.step(&d, dt_s);
         }

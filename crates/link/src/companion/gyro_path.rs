@@ -60,6 +60,15 @@ impl Companion {
         }
         let gate = self.phase.step(&self.ingest.phase_in(), t);
         self.on_gate(now_s, gate, out);
+        if let Some((_, _, kind)) = self.ingest.autopilot() {
+            if self
+                .diagnoser
+                .decide_floor(kind == AutopilotKind::MavftcSitl)
+            {
+                let text = "FTC: adaptive detection floor (external autopilot)".into();
+                self.say(now_s, 6, text, out);
+            }
+        }
         self.latest.y = g.rates_rad_s;
         self.latest.t_us = g.time_us;
         let aligned = self.ingest.aligned(g.time_us);
@@ -155,6 +164,7 @@ impl Companion {
             attitude_stale: aligned.attitude_stale,
             run: self.phase.conditions_hold(),
             gap_reset_s,
+            calibrating: self.phase.conditions_hold() && !self.phase.open(),
         };
         let diag = self.diagnoser.step(&input, t);
         if !self.phase.open() {
