@@ -27,7 +27,10 @@ fn config(sets: &[&str]) -> Config {
 
 #[test]
 fn a_refused_rate_backs_off_to_the_largest_granted_and_runs_there() {
-    let c = CompanionUnderTest::start(config(&[]), OutputMode::Rates);
+    // The status set is paced by the companion's local clock, the span by lockstep round
+    // trips: 400 of them can take < 0.1 s of wall time on a fast machine, so the reports run
+    // at the largest rate allowed (100 Hz) for the span to hold some whatever the machine.
+    let c = CompanionUnderTest::start(config(&["companion.status_rate_hz=100"]), OutputMode::Rates);
     // ArduPilot's default streams are slow: the fake starts at 4 Hz until asked.
     let opts = SitlOptions {
         stream_rate_hz: 4.0,

@@ -40,6 +40,8 @@ struct Edge {
     messages_in: u64,
     t0: Instant,
     low: VecDeque<MavMessage>,
+    /// When the low-priority queue was last served (see [`Edge::low_overdue`]).
+    low_served: Instant,
     reports_dropped: u64,
     latency: LatencyHistogram,
     ready: LatencyHistogram,
@@ -62,6 +64,7 @@ impl Edge {
             messages_in: 0,
             t0: Instant::now(),
             low: VecDeque::with_capacity(LOW_QUEUE_CAP),
+            low_served: Instant::now(),
             reports_dropped: 0,
             latency: LatencyHistogram::new(),
             ready: LatencyHistogram::new(),
@@ -164,7 +167,25 @@ impl Edge {
         }
     }
 
+    /// Low-priority messages have waited a whole tick: a link that always has a datagram
+    /// ready (lockstep over a fast loopback) never leaves the select idle, so idle turns
+    /// alone would starve the reports.
+    fn low_overdue(&self) -> bool {
+        !self.low.is_empty() && self.low_served.elapsed() >= TICK_PERIOD
+    }
+
+    /// Send the whole low-priority queue (bounded by its capacity), once per overdue tick.
+    async fn send_all_low(&mut self) {
+        self.low_served = Instant::now();
+        self.sender.stamp();
+        let ids = self.comp.header_ids();
+        while let Some(m) = self.low.pop_front() {
+            self.sender.send_one(&mut self.link, ids, &m).await;
+        }
+    }
+
     async fn send_one_low(&mut self) {
+        self.low_served = Instant::now();
         if let Some(m) = self.low.pop_front() {
             self.sender.stamp();
             let ids = self.comp.header_ids();
@@ -314,11 +335,16 @@ pub async fn run_companion_with(
         tokio::select! {
             biased;
             _ = &mut shutdown => break,
+            // Before the link, each at most once per TICK_PERIOD: the tick, and the reports
+            // that waited a whole tick (a link that always has a datagram ready would
+            // otherwise starve both: measured in `tests/stream_backoff.rs`, no status set
+            // during a lockstep span on a fast machine).
+            _ = tick.tick() => e.on_tick(live.as_deref()),
+            _ = std::future::ready(()), if e.low_overdue() => e.send_all_low().await,
             r = e.link.recv(&mut e.buf) => match r {
                 Ok(n) => e.on_datagram(n).await,
                 Err(err) => e.on_recv_error(err).await,
             },
-            _ = tick.tick() => e.on_tick(live.as_deref()),
             _ = std::future::ready(()), if !e.low.is_empty() => e.send_one_low().await,
             // Nothing queued and the next gyro datagram due soon: poll for it (see
             // `companion.poll_window_us`); a datagram wins the next turn's biased select.
