@@ -130,6 +130,8 @@ mavftc_core::param_set! {
             "the adaptive floor's servo-lag allowance (diagnosis.servo_lag_uncertainty_s): a real servo may trail the airframe's servo model by one further lag of this time constant";
         phase_settle_s: f64 = 5.0, "s", [0, 120],
             "flight-phase gate: once armed, in the air, above min_airspeed_m_s and with a healthy EKF, the detector waits this long (autopilot time) before judging: the take-off transient is over and the estimators, restarted then, have converged; not waited when the companion starts with the vehicle already flying";
+        phase_mode_settle_s: f64 = 1.0, "s", [0, 60],
+            "flight-phase gate: after the autopilot changes its flight mode (HEARTBEAT custom_mode) the detector recalibrates this long (autopilot time) instead of judging the mode change's own transient; a persisting fault is judged when it ends; 0 = judge through mode changes";
         phase_stale_s: f64 = 3.0, "s", [0.1, 60],
             "flight-phase gate: a HEARTBEAT, VFR_HUD, EKF_STATUS_REPORT or EXTENDED_SYS_STATE older than this (autopilot time, by the gyro stream) closes the gate; 3 periods of the autopilots' default 1 Hz streams";
         rate_loop_tau_s: f64 = 0.1, "s", [0.005, 5],

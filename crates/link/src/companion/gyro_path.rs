@@ -13,7 +13,7 @@ use super::estimator::EstimatorIn;
 use super::ingest::air::DensitySource;
 use super::ingest::{self, Admitted, GyroIn};
 use super::output::OutputIn;
-use super::phase::{Change, Closed, PhaseOut};
+use super::phase::{Change, Closed, PhaseIn, PhaseOut};
 use super::reference::{ReferenceIn, REFERENCE_MAX_AGE_S};
 use super::reports::{self, ReportIn};
 use super::supervisor::SupervisorIn;
@@ -58,7 +58,7 @@ impl Companion {
                 .telemetry(now_s, sample_t_s, reports::Telemetry::Back, 5, text);
             self.reports.drain_into(out);
         }
-        let gate = self.phase.step(&self.ingest.phase_in(), t);
+        let gate = self.phase.step(&self.phase_in(), t);
         self.on_gate(now_s, gate, out);
         if let Some((_, _, kind)) = self.ingest.autopilot() {
             if self
@@ -76,6 +76,19 @@ impl Companion {
             self.monitor(g.rates_rad_s, u_cmd, aligned, t, out);
         }
         self.command(g.rates_rad_s, t, out);
+    }
+
+    /// The gate's input. The built-in SITL's HEARTBEAT `custom_mode` carries its control
+    /// source, not a flight mode: its mode changes are not flight-phase changes.
+    fn phase_in(&self) -> PhaseIn {
+        let mut i = self.ingest.phase_in();
+        if matches!(
+            self.ingest.autopilot(),
+            Some((_, _, AutopilotKind::MavftcSitl))
+        ) {
+            i.mode = None;
+        }
+        i
     }
 
     /// The flight condition to schedule the model at: the autopilot's airspeed (VFR_HUD),
@@ -201,6 +214,7 @@ impl Companion {
                 self.ingest.autopilot(),
                 Some((_, _, AutopilotKind::MavftcSitl))
             ),
+            autopilot_mode: self.phase_in().mode,
         };
         let reference = self.reference.step(&input, t);
         self.latest.reference = reference;

@@ -32,6 +32,15 @@
 //! diagnoser's `warmup_s`. Until a failing value is seen, a missing one ("no VFR_HUD", ...)
 //! is not reported for `phase_stale_s` after the first sample (messages arrive in any order).
 //!
+//! A change of an external autopilot's flight mode (HEARTBEAT `custom_mode`; the built-in SITL's
+//! carries its control source instead and is not given to the gate) while open holds the
+//! judgement for `phase_mode_settle_s` (sample time; 0 = never): the mode change's own
+//! transient (an attitude, rate or throttle step the model's servo and thrust terms do not
+//! follow) is the diagnoser's calibration ([`PhaseGate::conditions_hold`] true, not
+//! [`PhaseGate::open`]); nothing restarts, nothing is reported, the supervisor keeps its state,
+//! and a fault that persists is judged when it ends (a hard-over that starts with a mode change
+//! is declared up to that long late).
+//!
 //! Reported once per change: [`Change::Armed`] when the gate opens, [`Change::Disarmed`] when
 //! it closes (or, at start, when it is first found closed), with the [`Closed`] reason. The
 //! reason of a closed gate may change silently ([`PhaseGate::reason`]).
@@ -61,6 +70,8 @@ pub struct Fresh<T> {
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct PhaseIn {
     pub armed: Option<Fresh<bool>>,
+    /// The autopilot's flight mode (HEARTBEAT `custom_mode`).
+    pub mode: Option<u32>,
     pub landed_state: Option<Fresh<u8>>,
     pub airspeed_m_s: Option<Fresh<f64>>,
     pub ekf_flags: Option<Fresh<u16>>,
@@ -82,6 +93,8 @@ pub enum Closed {
     },
     /// A message that was sent is older than `phase_stale_s`.
     Stale(&'static str),
+    /// The autopilot changed its flight mode less than `phase_mode_settle_s` ago.
+    ModeChange,
 }
 
 impl Closed {
@@ -104,6 +117,7 @@ impl fmt::Display for Closed {
             } => write!(f, "airspeed {airspeed_m_s:.1}<{min_m_s:.1} m/s"),
             Closed::EkfUnhealthy { flags } => write!(f, "EKF flags 0x{flags:04x}"),
             Closed::Stale(what) => write!(f, "{what} stale"),
+            Closed::ModeChange => write!(f, "flight mode changed"),
         }
     }
 }
@@ -148,14 +162,22 @@ enum State {
         reason: Closed,
     },
     Open,
+    /// Open, but the flight mode changed at this sample time (µs): not judged until
+    /// `phase_mode_settle_s` has passed.
+    ModeSettle {
+        since_us: u64,
+    },
 }
 
 /// The gate.
 pub struct PhaseGate {
     min_airspeed_m_s: f64,
     settle_s: f64,
+    mode_settle_s: f64,
     stale_s: f64,
     state: Option<State>,
+    /// The flight mode last seen.
+    mode: Option<u32>,
 }
 
 impl PhaseGate {
@@ -163,8 +185,10 @@ impl PhaseGate {
         Self {
             min_airspeed_m_s: p.min_airspeed_m_s,
             settle_s: p.phase_settle_s,
+            mode_settle_s: p.phase_mode_settle_s,
             stale_s: p.phase_stale_s,
             state: None,
+            mode: None,
         }
     }
 
@@ -176,7 +200,10 @@ impl PhaseGate {
     /// Whether all conditions hold (settling or open): the estimators and the diagnoser run
     /// (restarted when the conditions came true), judged only once [`PhaseGate::open`].
     pub fn conditions_hold(&self) -> bool {
-        matches!(self.state, Some(State::Open | State::Settling { .. }))
+        matches!(
+            self.state,
+            Some(State::Open | State::Settling { .. } | State::ModeSettle { .. })
+        )
     }
 
     /// Why the gate is closed (None when open, or before the first sample).
@@ -184,6 +211,7 @@ impl PhaseGate {
         match self.state? {
             State::Closed(r) | State::Settling { reason: r, .. } => Some(r),
             State::Undecided { .. } => Some(Closed::NoHeartbeat),
+            State::ModeSettle { .. } => Some(Closed::ModeChange),
             State::Open => None,
         }
     }
@@ -249,6 +277,22 @@ impl Stage for PhaseGate {
         };
         let settled =
             |since_us: u64| now_us.saturating_sub(since_us) as f64 * 1e-6 >= self.settle_s;
+        let mode_changed = match (self.mode, input.mode) {
+            (Some(a), Some(b)) => a != b,
+            _ => false,
+        };
+        if input.mode.is_some() {
+            self.mode = input.mode;
+        }
+        // A mode change while open (or settling after one) starts a mode settle.
+        let state = match state {
+            State::Open | State::ModeSettle { .. }
+                if mode_changed && self.mode_settle_s > 0.0 && verdict.is_ok() =>
+            {
+                State::ModeSettle { since_us: now_us }
+            }
+            s => s,
+        };
         let next = match (state, verdict) {
             (State::Undecided { .. }, Ok(())) => {
                 out.restart = true;
@@ -278,6 +322,16 @@ impl Stage for PhaseGate {
             }
             (s @ State::Settling { .. }, Ok(())) => s,
             (State::Open, Ok(())) => State::Open,
+            (State::ModeSettle { since_us }, Ok(()))
+                if settled_for(now_us, since_us, self.mode_settle_s) =>
+            {
+                State::Open
+            }
+            (s @ State::ModeSettle { .. }, Ok(())) => s,
+            (State::ModeSettle { .. }, Err(r)) => {
+                out.change = Some(Change::Disarmed(r));
+                State::Closed(r)
+            }
         };
         // Settling for 0 s opens on the same sample.
         let next = match next {

@@ -16,8 +16,9 @@
 //!   `reference_scale`, its time counted from engagement (or from the autopilot's boot with
 //!   `reference_from_boot`).
 //! - `rates`/`attitude`, `"hold"`: `hold_gain_1_s` × the attitude error (axis-angle, each
-//!   component wrapped to ±π) to the attitude measured at engagement; zero until both are
-//!   known.
+//!   component wrapped to ±π) to the attitude measured at engagement, re-taken whenever the
+//!   autopilot changes its flight mode (HEARTBEAT `custom_mode`: entering GUIDED or OFFBOARD
+//!   hands over the attitude flown then); zero until both are known.
 //!
 //! Engagement is the first admitted sample in `rates`/`attitude` mode: its sample time and
 //! the attitude then are kept ([`ReferenceStage::engaged_at_us`]).
@@ -44,6 +45,8 @@ pub struct ReferenceIn {
     pub nav_attitude: Option<(f64, f64)>,
     /// Whether the autopilot is the built-in SITL (`reference = "auto"` scripts only there).
     pub builtin_sitl: bool,
+    /// The autopilot's flight mode (HEARTBEAT `custom_mode`): a change re-takes the hold.
+    pub autopilot_mode: Option<u32>,
 }
 
 /// Oldest autopilot demand used as the monitor reference (s, autopilot clock).
@@ -80,6 +83,8 @@ pub struct ReferenceStage {
     engaged_at_us: Option<u64>,
     hold_attitude: Option<UnitQuaternion<f64>>,
     source: MonitorSource,
+    /// The autopilot's flight mode last seen.
+    autopilot_mode: Option<u32>,
 }
 
 impl ReferenceStage {
@@ -89,6 +94,7 @@ impl ReferenceStage {
             mode,
             engaged_at_us: None,
             hold_attitude: None,
+            autopilot_mode: None,
             source: if mode == OutputMode::Monitor {
                 MonitorSource::Gyro
             } else {
@@ -168,6 +174,18 @@ impl Stage for ReferenceStage {
             self.engaged_at_us = Some(t.sample_us);
             self.hold_attitude = input.attitude.map(|a| quat_from_euler(&a));
         }
+        // A new flight mode (e.g. GUIDED, when the autopilot starts to follow): hold the
+        // attitude it hands over, not the one of engagement (at boot: the parked aircraft's).
+        let mode_changed = matches!((self.autopilot_mode, input.autopilot_mode),
+            (Some(a), Some(b)) if a != b);
+        if input.autopilot_mode.is_some() {
+            self.autopilot_mode = input.autopilot_mode;
+        }
+        if engaged && mode_changed {
+            if let Some(a) = input.attitude {
+                self.hold_attitude = Some(quat_from_euler(&a));
+            }
+        }
         if self.mode == OutputMode::Monitor {
             let (rates_rad_s, source) = self.monitor(input);
             self.source = source;
@@ -209,6 +227,7 @@ mod tests {
             pid_desired: [None; 3],
             nav_attitude: None,
             builtin_sitl: true,
+            autopilot_mode: None,
         };
         assert_eq!(r.step(&i, t()).rates_rad_s, y);
         assert_eq!(r.source(), MonitorSource::Gyro);
@@ -226,5 +245,30 @@ mod tests {
         i.autopilot_target = Some(Vec3::new(1.0, 2.0, 3.0));
         assert_eq!(r.step(&i, t()).rates_rad_s, Vec3::new(1.0, 2.0, 3.0));
         assert_eq!(r.source(), MonitorSource::AttitudeTarget);
+    }
+
+    #[test]
+    fn the_hold_is_retaken_when_the_autopilot_changes_mode() {
+        let p = CompanionParams {
+            reference: ReferenceSource::Hold,
+            ..Config::default().companion
+        };
+        let mut r = ReferenceStage::new(&p, OutputMode::Attitude);
+        let mut i = ReferenceIn {
+            y: Vec3::zeros(),
+            attitude: Some(Vec3::zeros()),
+            autopilot_target: None,
+            pid_desired: [None; 3],
+            nav_attitude: None,
+            builtin_sitl: false,
+            autopilot_mode: Some(12),
+        };
+        r.step(&i, t());
+        // Banked 0.3 rad in the same mode: the hold (level) asks to roll back.
+        i.attitude = Some(Vec3::new(0.3, 0.0, 0.0));
+        assert!(r.step(&i, t()).rates_rad_s[0] < -0.1);
+        // The mode changes (GUIDED): the attitude handed over is held.
+        i.autopilot_mode = Some(15);
+        assert!(r.step(&i, t()).rates_rad_s.norm() < 1e-9);
     }
 }

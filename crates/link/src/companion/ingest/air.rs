@@ -60,7 +60,8 @@ struct Seen<T> {
 #[derive(Debug, Clone, Default)]
 pub struct FlightData {
     clock_us: Option<u64>,
-    armed: Option<Seen<(bool, u8)>>,
+    /// HEARTBEAT (armed, MAV_STATE, custom_mode).
+    armed: Option<Seen<(bool, u8, u32)>>,
     landed: Option<Seen<u8>>,
     airspeed: Option<Seen<f64>>,
     ekf: Option<Seen<u16>>,
@@ -94,8 +95,9 @@ impl FlightData {
                 is_vehicle: true,
                 armed,
                 system_status,
+                custom_mode,
                 ..
-            } => self.armed = self.seen(from, (armed, system_status)),
+            } => self.armed = self.seen(from, (armed, system_status, custom_mode)),
             Inbound::ExtendedSysState { landed_state } => {
                 self.landed = self.seen(from, landed_state)
             }
@@ -157,6 +159,7 @@ impl FlightData {
                 value: f.value.0,
                 age_s: f.age_s,
             }),
+            mode: self.fresh(ap, &self.armed).map(|f| f.value.2),
             landed_state: self.fresh(ap, &self.landed),
             airspeed_m_s: self.fresh(ap, &self.airspeed),
             ekf_flags: self.fresh(ap, &self.ekf),

@@ -27,6 +27,7 @@ fn flying() -> PhaseIn {
         landed_state: fresh(2),
         airspeed_m_s: fresh(20.0),
         ekf_flags: fresh(0x033f),
+        mode: Some(12),
     }
 }
 
@@ -209,4 +210,28 @@ fn a_zero_settle_time_opens_on_the_first_good_sample_and_texts_fit_statustext() 
         let t = Change::Disarmed(r).text();
         assert!(t.len() <= 50, "{t} ({} bytes)", t.len());
     }
+}
+
+#[test]
+fn a_mode_change_holds_the_judgement_for_the_mode_settle_and_reports_nothing() {
+    let mut g = gate(&["companion.phase_mode_settle_s=1.0"]);
+    let i = flying();
+    let (c, open, _) = run(&mut g, &i, 0.0, 1.0);
+    assert!(open && c == vec![Change::Armed]);
+    // LOITER (12) -> RTL (11): conditions still hold, not open for 1 s, then open again.
+    let rtl = PhaseIn {
+        mode: Some(11),
+        ..flying()
+    };
+    let o = g.step(&rtl, at(1.01));
+    assert!(!o.open && !o.restart && o.change.is_none());
+    assert!(g.conditions_hold() && g.reason() == Some(Closed::ModeChange));
+    let (c, open, restarts) = run(&mut g, &rtl, 1.02, 1.99);
+    assert!(!open && c.is_empty() && restarts == 0);
+    let (c, open, _) = run(&mut g, &rtl, 2.02, 2.5);
+    assert!(open && c.is_empty());
+    // Off: a mode change is judged through.
+    let mut g = gate(&["companion.phase_mode_settle_s=0"]);
+    run(&mut g, &i, 0.0, 1.0);
+    assert!(g.step(&rtl, at(1.01)).open);
 }
