@@ -50,12 +50,14 @@ fn a_refused_rate_backs_off_to_the_largest_granted_and_runs_there() {
     let settled_wall_s = wall.elapsed().as_secs_f64();
     let t0 = ap.ap.t_s();
     let (setpoints0, status0) = (ap.heard.setpoints, ap.heard.ftc_status);
+    let span_wall = Instant::now();
     let sent = ap.fly(t0 + 10.0, 1, |_, _, _| {});
-    let (span_setpoints, span_status) = (
-        ap.heard.setpoints - setpoints0,
-        ap.heard.ftc_status - status0,
-    );
-    ap.hear(0, Duration::from_millis(300));
+    let span_wall_s = span_wall.elapsed().as_secs_f64();
+    let span_setpoints = ap.heard.setpoints - setpoints0;
+    // 400 lockstep round trips can take only ~25 ms of wall time: the span's reports are
+    // those heard by 15 ms (1.5 report periods at 100 Hz) after its last setpoint.
+    ap.listen_for(Duration::from_millis(15));
+    let span_status = ap.heard.ftc_status - status0;
     let s = c.stop();
     let k = &s.counters;
     let texts: Vec<&String> = ap
@@ -69,7 +71,8 @@ fn a_refused_rate_backs_off_to_the_largest_granted_and_runs_there() {
         eprintln!("  {r:?}");
     }
     eprintln!(
-        "settled after {settled_wall_s:.2} s wall; then {sent} IMU samples in 10 s simulated; \
+        "settled after {settled_wall_s:.2} s wall; then {sent} IMU samples in 10 s simulated \
+         ({span_wall_s:.3} s wall, {span_status} FTC_STATUS); \
          companion: gyro samples {}, stream intervals fast {} µs slow {} µs, granted {} given up {}, \
          acks accepted {} refused {}, FTC_STATUS heard {}, stale servo {}, faults declared {}",
         k.gyro_samples,

@@ -147,6 +147,14 @@ impl FakeAutopilot {
 
     /// Read what the companion sent until `n` more setpoints came or `timeout` passed; the
     /// setpoints go to the SITL face.
+    /// Hear whatever comes for `d`, however many setpoints.
+    pub fn listen_for(&mut self, d: Duration) {
+        let until = Instant::now() + d;
+        while Instant::now() < until {
+            self.hear(1_000_000, until.saturating_duration_since(Instant::now()));
+        }
+    }
+
     pub fn hear(&mut self, n: u64, timeout: Duration) {
         let until = Instant::now() + timeout;
         let want = self.heard.setpoints + n;

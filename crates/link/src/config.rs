@@ -130,6 +130,8 @@ mavftc_core::param_set! {
             "the adaptive floor's servo-lag allowance (diagnosis.servo_lag_uncertainty_s): a real servo may trail the airframe's servo model by one further lag of this time constant";
         phase_settle_s: f64 = 5.0, "s", [0, 120],
             "flight-phase gate: once armed, in the air, above min_airspeed_m_s and with a healthy EKF, the detector waits this long (autopilot time) before judging: the take-off transient is over and the estimators, restarted then, have converged; not waited when the companion starts with the vehicle already flying";
+        min_height_m: f64 = 2.0, "m", [0, 1000],
+            "flight-phase gate: the detector judges only this high above home (GLOBAL_POSITION_INT relative_alt, where sent): below it the wheels touch and ground effect changes the moments (a touch-down at 2-3 m/s sink is a fault for a model of free flight); 0 = no height check";
         phase_mode_settle_s: f64 = 1.0, "s", [0, 60],
             "flight-phase gate: after the autopilot changes its flight mode (HEARTBEAT custom_mode) the detector recalibrates this long (autopilot time) instead of judging the mode change's own transient; a persisting fault is judged when it ends; 0 = judge through mode changes";
         phase_stale_s: f64 = 3.0, "s", [0.1, 60],

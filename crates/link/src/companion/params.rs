@@ -39,6 +39,8 @@ pub const WINDOW: usize = 16;
 pub const RETRY_S: f64 = 0.5;
 /// Requests per name before it is given up.
 pub const TRIES: u8 = 3;
+/// PARAM_VALUEs kept from before the first request (more than both rounds ask for).
+pub const EARLY_MAX: usize = 256;
 
 /// Where the surface → channel map comes from (`companion.channel_map`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -101,6 +103,8 @@ pub struct ParamsStage {
     state: State,
     /// The map in force (None until settled, or after a refusal).
     map: Option<ChannelMap>,
+    /// Values that came before the first request (raw: value, MAV_PARAM_TYPE), kept for it.
+    early: Vec<(String, f32, u8)>,
 }
 
 impl ParamsStage {
@@ -114,6 +118,7 @@ impl ParamsStage {
             timeout_s,
             state,
             map,
+            early: Vec::new(),
         }
     }
 
@@ -145,6 +150,9 @@ impl ParamsStage {
                 requests: requests(firmware::first_names(fw)),
                 table: ParamTable::new(),
             }));
+            for (name, value, param_type) in std::mem::take(&mut self.early) {
+                self.on_value(&name, value, param_type);
+            }
         }
         let State::Asking(a) = &mut self.state else {
             return None;
@@ -159,6 +167,10 @@ impl ParamsStage {
             if !a.second_phase {
                 a.second_phase = true;
                 a.requests = requests(firmware::second_names(a.fw, &a.table));
+                // Values already seen need no request.
+                for r in a.requests.iter_mut() {
+                    r.settled = a.table.get(&r.name).is_some();
+                }
             } else {
                 return Some(self.settle_read());
             }
@@ -168,18 +180,31 @@ impl ParamsStage {
     }
 
     /// A PARAM_VALUE of the pinned autopilot (the caller checks the sender).
+    ///
+    /// Every value is kept, asked for in the current round or not: an answer to a request
+    /// given up, or of an earlier round, still counts (under replay the recorded answers follow
+    /// the recorded companion's requests, not the replaying one's).
+    /// Values that arrive before the first request (a replay's recorded answers can precede
+    /// the replaying companion's first tick) are kept for it, up to [`EARLY_MAX`].
     pub fn on_value(&mut self, name: &str, value: f32, param_type: u8) {
+        if matches!(self.state, State::Idle) && self.early.len() < EARLY_MAX {
+            self.early.push((name.to_string(), value, param_type));
+        }
         let State::Asking(a) = &mut self.state else {
             return;
         };
-        let Some(r) = a.requests.iter_mut().find(|r| r.name == name) else {
-            return;
-        };
-        r.settled = true;
+        if let Some(r) = a.requests.iter_mut().find(|r| r.name == name) {
+            r.settled = true;
+        }
         a.answered = true;
         if let Some(v) = decode_param_value(value, param_type, a.enc) {
             a.table.insert(name.to_string(), v);
         }
+    }
+
+    /// Nothing asked yet (the autopilot not pinned, or pinned since the last tick).
+    pub fn idle(&self) -> bool {
+        matches!(self.state, State::Idle)
     }
 
     /// The (system, component) being asked, while asking.
@@ -356,6 +381,40 @@ mod tests {
             ChannelMap::from_airframe(&Airframe::cao2019()).summary()
         );
         assert!(p.map().is_some());
+    }
+
+    #[test]
+    fn answers_that_precede_the_first_request_are_kept() {
+        // Under replay the recorded answers can come before the replaying companion's first
+        // tick: every value seen while idle counts, and no request is sent for it.
+        let mut p = ParamsStage::new(&Airframe::cao2019(), ChannelMapSource::Autopilot, 2.0);
+        assert!(p.idle());
+        let f = [4.0, 4.0, 19.0, 19.0, 21.0];
+        for n in 1..=16usize {
+            let v = f.get(n - 1).copied().unwrap_or(0.0);
+            p.on_value(&format!("SERVO{n}_FUNCTION"), v as f32, 9);
+            for (suffix, v) in [
+                ("MIN", 1000.0),
+                ("TRIM", 1500.0),
+                ("MAX", 2000.0),
+                ("REVERSED", 0.0),
+            ] {
+                p.on_value(&format!("SERVO{n}_{suffix}"), v as f32, 9);
+            }
+        }
+        let mut out = Vec::new();
+        let mut outcome = None;
+        for i in 0..5 {
+            outcome = outcome.or(p.tick(i as f64 * 0.05, AP, &mut out));
+        }
+        let Some(MapOutcome::FromAutopilot(m)) = outcome else {
+            panic!("{outcome:?}")
+        };
+        assert_eq!(
+            m.summary(),
+            ChannelMap::from_airframe(&Airframe::cao2019()).summary()
+        );
+        assert!(out.is_empty(), "nothing asked: {:?}", names(&out));
     }
 
     #[test]

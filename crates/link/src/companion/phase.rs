@@ -15,7 +15,12 @@
 //! 3. VFR_HUD airspeed ≥ `min_airspeed_m_s`, no older than `phase_stale_s`; without any
 //!    VFR_HUD this fails ("no VFR_HUD airspeed") unless `min_airspeed_m_s` = 0, which disables
 //!    the check;
-//! 4. the EKF healthy, where EKF_STATUS_REPORT is sent (ArduPilot; skipped otherwise, PX4 does
+//! 4. at least `min_height_m` above home, where GLOBAL_POSITION_INT is sent (`relative_alt`;
+//!    skipped otherwise; 0 disables): near the ground the wheels touch and ground effect
+//!    changes the moments (ArduPlane sends no EXTENDED_SYS_STATE, and its touch-down roll is
+//!    above `min_airspeed_m_s`). Height above home, not above terrain: a field higher or
+//!    lower than home shifts it;
+//! 5. the EKF healthy, where EKF_STATUS_REPORT is sent (ArduPilot; skipped otherwise, PX4 does
 //!    not send it): [`EKF_REQUIRED`] bits all set — attitude (1), horizontal velocity (2),
 //!    vertical velocity (4), absolute vertical position (32) — and horizontal position,
 //!    relative (8) or absolute (16); `EKF_UNINITIALIZED` (1024) clear; no older than
@@ -72,6 +77,8 @@ pub struct PhaseIn {
     pub armed: Option<Fresh<bool>>,
     /// The autopilot's flight mode (HEARTBEAT `custom_mode`).
     pub mode: Option<u32>,
+    /// Height above home (m, GLOBAL_POSITION_INT `relative_alt`).
+    pub height_m: Option<Fresh<f64>>,
     pub landed_state: Option<Fresh<u8>>,
     pub airspeed_m_s: Option<Fresh<f64>>,
     pub ekf_flags: Option<Fresh<u16>>,
@@ -95,6 +102,11 @@ pub enum Closed {
     Stale(&'static str),
     /// The autopilot changed its flight mode less than `phase_mode_settle_s` ago.
     ModeChange,
+    /// Lower than `min_height_m` above home: ground effect and ground contact.
+    NearGround {
+        height_m: f64,
+        min_m: f64,
+    },
 }
 
 impl Closed {
@@ -118,6 +130,9 @@ impl fmt::Display for Closed {
             Closed::EkfUnhealthy { flags } => write!(f, "EKF flags 0x{flags:04x}"),
             Closed::Stale(what) => write!(f, "{what} stale"),
             Closed::ModeChange => write!(f, "flight mode changed"),
+            Closed::NearGround { height_m, min_m } => {
+                write!(f, "{height_m:.1} m above home < {min_m:.1} m")
+            }
         }
     }
 }
@@ -172,6 +187,7 @@ enum State {
 /// The gate.
 pub struct PhaseGate {
     min_airspeed_m_s: f64,
+    min_height_m: f64,
     settle_s: f64,
     mode_settle_s: f64,
     stale_s: f64,
@@ -184,6 +200,7 @@ impl PhaseGate {
     pub fn new(p: &CompanionParams) -> Self {
         Self {
             min_airspeed_m_s: p.min_airspeed_m_s,
+            min_height_m: p.min_height_m,
             settle_s: p.phase_settle_s,
             mode_settle_s: p.phase_mode_settle_s,
             stale_s: p.phase_stale_s,
@@ -243,6 +260,15 @@ impl PhaseGate {
                 return Err(Closed::LowAirspeed {
                     airspeed_m_s: a.value,
                     min_m_s: self.min_airspeed_m_s,
+                });
+            }
+        }
+        if let Some(h) = i.height_m.filter(|_| self.min_height_m > 0.0) {
+            fresh(h.age_s, "GLOBAL_POSITION_INT")?;
+            if !(h.value >= self.min_height_m) {
+                return Err(Closed::NearGround {
+                    height_m: h.value,
+                    min_m: self.min_height_m,
                 });
             }
         }

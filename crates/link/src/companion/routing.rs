@@ -32,7 +32,11 @@ impl Companion {
             ..
         } = msg
         {
-            if self.params.asking() == Some((sys, comp)) {
+            // From the autopilot being asked, or — before the first request — from the
+            // pinned one (kept for that request; see `ParamsStage::on_value`).
+            let pinned = self.ingest.autopilot().map(|(s, c, _)| (s, c));
+            let from = Some((sys, comp));
+            if self.params.asking() == from || (self.params.idle() && pinned == from) {
                 self.params.on_value(name, *value, *param_type);
             }
         }

@@ -12,7 +12,8 @@
 //!   units). Other axes (ACCZ, steering, ...) are [`Inbound::Other`].
 //! - NAV_CONTROLLER_OUTPUT: `nav_roll` / `nav_pitch` deg → rad (demanded attitude, NED).
 //! - SCALED_PRESSURE: `press_abs` hPa → Pa, `temperature` cdegC → K, `time_boot_ms` → µs.
-//! - GLOBAL_POSITION_INT: `vz` cm/s → m/s (NED, positive down), `time_boot_ms` → µs.
+//! - GLOBAL_POSITION_INT: `vz` cm/s → m/s (NED, positive down), `relative_alt` mm → m (above
+//!   home), `time_boot_ms` → µs.
 //!
 //! Outbound, for the built-in SITL: [`vfr_hud`] and [`ekf_status_report`] (the reverse
 //! conversions).
@@ -60,6 +61,7 @@ pub fn decode_air(msg: &MavMessage) -> Option<Result<Inbound, Reject>> {
         MavMessage::GLOBAL_POSITION_INT(m) => Ok(Inbound::GlobalPosition {
             time_us: m.time_boot_ms as u64 * 1000,
             vz_m_s: m.vz as f64 * 0.01,
+            relative_alt_m: m.relative_alt as f64 * 1e-3,
         }),
         _ => return None,
     })
@@ -203,13 +205,15 @@ mod tests {
         let m = MavMessage::GLOBAL_POSITION_INT(d::GLOBAL_POSITION_INT_DATA {
             time_boot_ms: 2,
             vz: -250,
+            relative_alt: 12_345,
             ..Default::default()
         });
         assert_eq!(
             decode(&m),
             Ok(Inbound::GlobalPosition {
                 time_us: 2000,
-                vz_m_s: -2.5
+                vz_m_s: -2.5,
+                relative_alt_m: 12.345,
             })
         );
     }

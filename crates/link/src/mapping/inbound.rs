@@ -153,10 +153,12 @@ pub enum Inbound {
         press_abs_pa: f64,
         temperature_k: f64,
     },
-    /// GLOBAL_POSITION_INT's vertical speed (m/s, NED: positive down).
+    /// GLOBAL_POSITION_INT's vertical speed (m/s, NED: positive down) and height above home
+    /// (m).
     GlobalPosition {
         time_us: u64,
         vz_m_s: f64,
+        relative_alt_m: f64,
     },
 }
 

@@ -70,6 +70,8 @@ pub struct FlightData {
     pid: [Option<Seen<f64>>; 3],
     nav: Option<Seen<(f64, f64)>>,
     vz: Option<Seen<f64>>,
+    /// GLOBAL_POSITION_INT's height above home (m).
+    height: Option<Seen<f64>>,
 }
 
 /// Stamp `v` with the first sample time if it came before any.
@@ -117,7 +119,14 @@ impl FlightData {
                 roll_rad,
                 pitch_rad,
             } => self.nav = self.seen(from, (roll_rad, pitch_rad)),
-            Inbound::GlobalPosition { vz_m_s, .. } => self.vz = self.seen(from, vz_m_s),
+            Inbound::GlobalPosition {
+                vz_m_s,
+                relative_alt_m,
+                ..
+            } => {
+                self.vz = self.seen(from, vz_m_s);
+                self.height = self.seen(from, relative_alt_m);
+            }
             _ => {}
         }
     }
@@ -135,6 +144,7 @@ impl FlightData {
         fill(&mut self.pressure, t_us);
         fill(&mut self.nav, t_us);
         fill(&mut self.vz, t_us);
+        fill(&mut self.height, t_us);
         for p in self.pid.iter_mut() {
             fill(p, t_us);
         }
@@ -160,6 +170,7 @@ impl FlightData {
                 age_s: f.age_s,
             }),
             mode: self.fresh(ap, &self.armed).map(|f| f.value.2),
+            height_m: self.fresh(ap, &self.height),
             landed_state: self.fresh(ap, &self.landed),
             airspeed_m_s: self.fresh(ap, &self.airspeed),
             ekf_flags: self.fresh(ap, &self.ekf),

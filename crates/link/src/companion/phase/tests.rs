@@ -28,6 +28,7 @@ fn flying() -> PhaseIn {
         airspeed_m_s: fresh(20.0),
         ekf_flags: fresh(0x033f),
         mode: Some(12),
+        height_m: fresh(50.0),
     }
 }
 
@@ -48,7 +49,7 @@ fn run(g: &mut PhaseGate, i: &PhaseIn, t0: f64, t1: f64) -> (Vec<Change>, bool, 
 fn every_condition_closes_the_gate() {
     let g = gate(&[]);
     assert_eq!(g.check(&flying()), Ok(()));
-    let cases: [(fn(&mut PhaseIn), Closed); 8] = [
+    let cases: [(fn(&mut PhaseIn), Closed); 9] = [
         (|i| i.armed = None, Closed::NoHeartbeat),
         (|i| i.armed = fresh(false), Closed::Disarmed),
         (
@@ -75,6 +76,13 @@ fn every_condition_closes_the_gate() {
             |i| i.armed.as_mut().unwrap().age_s = 3.5,
             Closed::Stale("HEARTBEAT"),
         ),
+        (
+            |i| i.height_m = fresh(1.5),
+            Closed::NearGround {
+                height_m: 1.5,
+                min_m: 2.0,
+            },
+        ),
     ];
     for (edit, reason) in cases {
         let mut i = flying();
@@ -90,6 +98,13 @@ fn every_condition_closes_the_gate() {
     let mut i = flying();
     i.ekf_flags.as_mut().unwrap().age_s = 4.0;
     assert_eq!(g.check(&i), Err(Closed::Stale("EKF_STATUS_REPORT")));
+    // No GLOBAL_POSITION_INT: the height check is skipped; min_height_m = 0 disables it.
+    let mut i = flying();
+    i.height_m = None;
+    assert_eq!(g.check(&i), Ok(()));
+    let mut i = flying();
+    i.height_m = fresh(0.0);
+    assert_eq!(gate(&["companion.min_height_m=0"]).check(&i), Ok(()));
 }
 
 #[test]
