@@ -336,6 +336,27 @@ impl ResidualDetector {
         }
     }
 
+    /// The servo-lag allowance per axis (rad/s²): how far B u has moved from its
+    /// further-lagged copy. While f̂ is out of the set without the allowance (`out`), it may
+    /// only shrink: a command that moves with or after f̂ (the autopilot's or the FTC's
+    /// reaction to a fault) must not widen the floor the fault is judged by; a command step
+    /// that came first (a mode change) carries its allowance through the transient it causes.
+    fn servo_allowance(&mut self, terms: &ModelTerms, out: bool, dt_s: f64) -> Vec3 {
+        let slow = self.control_slow.get_or_insert(terms.control);
+        let fresh = (terms.control - *slow).abs();
+        if self.servo_lag_s > 0.0 && dt_s > 0.0 {
+            *slow += (terms.control - *slow) * (1.0 - (-dt_s / self.servo_lag_s).exp());
+        } else {
+            *slow = terms.control;
+        }
+        self.servo_allow = if fresh.max() > 0.0 && out {
+            fresh.inf(&self.servo_allow)
+        } else {
+            fresh
+        };
+        self.servo_allow
+    }
+
     /// One step: `f` = low-passed f̂, `terms` = the low-passed model terms (damping part
     /// `I⁻¹ D y`, gyroscopic part `−I⁻¹ (y × I y)`, `B u`; rad/s²), `e_m` the observer error
     /// (rad/s).
@@ -352,6 +373,7 @@ impl ResidualDetector {
         );
         // Each axis in units of its floor: the distance without and with the servo-lag
         // allowance (= res / floor when the floors are equal and there is no allowance).
+        let (ra, rb, rg) = (self.rho_a, self.rho_b, self.rho_g);
         let scaled = |floor: &Vec3| {
             let w = floor.map(|v| 1.0 / v);
             zonotope_distance(
@@ -359,29 +381,13 @@ impl ResidualDetector {
                 &terms.damping.component_mul(&w),
                 &terms.control.component_mul(&w),
                 &terms.gyroscopic.component_mul(&w),
-                self.rho_a,
-                self.rho_b,
-                self.rho_g,
+                ra,
+                rb,
+                rg,
             )
         };
-        // The servo-lag allowance: how far B u has moved from its further-lagged copy.
-        let slow = self.control_slow.get_or_insert(terms.control);
-        let fresh = (terms.control - *slow).abs();
-        if self.servo_lag_s > 0.0 && dt_s > 0.0 {
-            *slow += (terms.control - *slow) * (1.0 - (-dt_s / self.servo_lag_s).exp());
-        } else {
-            *slow = terms.control;
-        }
-        // While f̂ is out of the set without the allowance, the allowance may only shrink: a
-        // command that moves with or after f̂ (the autopilot's or the FTC's reaction to a
-        // fault) must not widen the floor the fault is judged by; a command step that came
-        // first (a mode change) carries its allowance through the transient it causes.
-        let servo_allow = if fresh.max() > 0.0 && scaled(&self.floor_axis) > 1.0 {
-            fresh.inf(&self.servo_allow)
-        } else {
-            fresh
-        };
-        self.servo_allow = servo_allow;
+        let out = scaled(&self.floor_axis) > 1.0;
+        let servo_allow = self.servo_allowance(terms, out, dt_s);
         let res_w = if servo_allow.max() > 0.0 {
             scaled(&(self.floor_axis + servo_allow))
         } else {

@@ -286,6 +286,23 @@ impl PhaseGate {
     }
 }
 
+impl PhaseGate {
+    /// A mode change while open (or settling after one) with the conditions holding starts a
+    /// mode settle; the mode is remembered either way.
+    fn on_mode(&mut self, state: State, mode: Option<u32>, ok: bool, now_us: u64) -> State {
+        let changed = matches!((self.mode, mode), (Some(a), Some(b)) if a != b);
+        if mode.is_some() {
+            self.mode = mode;
+        }
+        match state {
+            State::Open | State::ModeSettle { .. } if changed && self.mode_settle_s > 0.0 && ok => {
+                State::ModeSettle { since_us: now_us }
+            }
+            s => s,
+        }
+    }
+}
+
 impl Stage for PhaseGate {
     type In = PhaseIn;
     type Out = PhaseOut;
@@ -301,24 +318,9 @@ impl Stage for PhaseGate {
             restart: false,
             change: None,
         };
+        let state = self.on_mode(state, input.mode, verdict.is_ok(), now_us);
         let settled =
             |since_us: u64| now_us.saturating_sub(since_us) as f64 * 1e-6 >= self.settle_s;
-        let mode_changed = match (self.mode, input.mode) {
-            (Some(a), Some(b)) => a != b,
-            _ => false,
-        };
-        if input.mode.is_some() {
-            self.mode = input.mode;
-        }
-        // A mode change while open (or settling after one) starts a mode settle.
-        let state = match state {
-            State::Open | State::ModeSettle { .. }
-                if mode_changed && self.mode_settle_s > 0.0 && verdict.is_ok() =>
-            {
-                State::ModeSettle { since_us: now_us }
-            }
-            s => s,
-        };
         let next = match (state, verdict) {
             (State::Undecided { .. }, Ok(())) => {
                 out.restart = true;
