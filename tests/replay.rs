@@ -274,3 +274,37 @@ fn d_replay_speed_on_nominal_calm() {
         );
     }
 }
+
+#[test]
+fn d_the_channel_map_comes_from_a_parameter_file() {
+    // `--params vehicle.parm`: the map is the vehicle's SERVOn_*, said on stderr, used from
+    // the first sample (no download asked for); a missing file is an error naming it.
+    let Some(d) = shared_logs() else { return };
+    let af = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/airframes/arduplane-plane.identified.toml"
+    );
+    let o = mavftc()
+        .arg("replay")
+        .arg(d.join("aileron_hardover.tlog"))
+        .args(["--airframe", af, "--json", "--params"])
+        .arg(d.join("vehicle.parm"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("channels from") && err.contains("aileron=1 elevator=2 rudder=4"),
+        "{err}"
+    );
+    let rep = json(&o.stdout);
+    assert!(!rep["detections"].as_array().unwrap().is_empty(), "{rep}");
+    let o = mavftc()
+        .arg("replay")
+        .arg(d.join("aileron_hardover.tlog"))
+        .args(["--airframe", af, "--params", "/nonexistent/vehicle.parm"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("/nonexistent/vehicle.parm"));
+}

@@ -1,6 +1,6 @@
 //! `mavftc replay FILE.tlog`: the companion's code over a recorded log
 //! ([`mavftc::link::replay`]), with the same airframe / parameter loading as `mavftc run`
-//! ([`super::Common`]).
+//! ([`super::Common`]), and `--params FILE` for the vehicle's channel map.
 //!
 //! Output: human lines (transitions, detections with settled blame, summary, the replay speed
 //! = log seconds / wall seconds, the only wall-clock reading, made here) or, with `--json`,
@@ -29,20 +29,46 @@ pub struct ReplayArgs {
     /// Write trace.csv, report.json and residual.svg to this folder.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// The vehicle's parameters (ArduPilot `NAME VALUE` lines, e.g. a `.parm` download): the
+    /// channel map is built from its `SERVOn_*` and used from the first sample, instead of the
+    /// parameter download in the log (or the airframe's `servo` entries).
+    #[arg(long, value_name = "FILE")]
+    pub params: Option<PathBuf>,
     #[command(flatten)]
     pub common: Common,
 }
 
-/// Seam for the vehicle's own channel map: the parameter download found in the log, or a
-/// later `--params FILE` (ArduPilot `NAME VALUE`), will turn `SERVOn_*` into the airframe's
-/// surface map here (issue 11 items 3 and 7; built elsewhere). Today: the airframe as loaded.
-fn airframe_from_vehicle_params(airframe: Airframe) -> Airframe {
-    airframe
+/// With `--params FILE`: the airframe's `servo` entries from the vehicle's `SERVOn_*`
+/// (ArduPilot firmware names; the map is printed) and `companion.channel_map = airframe`, so
+/// the companion does not wait for a download the log may not hold. Without: unchanged (the
+/// companion reads the log's parameter download, else falls back to the airframe).
+fn airframe_from_vehicle_params(
+    mut airframe: Airframe,
+    cfg: &mut mavftc::link::config::Config,
+    params: Option<&Path>,
+) -> Result<Airframe> {
+    use mavftc_core::channel_map::{param_file, ChannelMap, Firmware};
+    let Some(path) = params else {
+        return Ok(airframe);
+    };
+    let table = param_file::load(path).with_context(|| format!("reading {}", path.display()))?;
+    let map = ChannelMap::from_params(&airframe.surfaces, &table, Firmware::ArduPilot)
+        .with_context(|| format!("channel map from {}", path.display()))?;
+    for (s, c) in airframe.surfaces.iter_mut().zip(map.calibrations()) {
+        s.servo = c;
+    }
+    cfg.companion.channel_map = mavftc::link::companion::params::ChannelMapSource::Airframe;
+    eprintln!(
+        "mavftc replay: channels from {}: {}",
+        path.display(),
+        map.summary()
+    );
+    Ok(airframe)
 }
 
 pub fn replay(a: ReplayArgs) -> Result<()> {
-    let (af, cfg) = a.common.load()?;
-    let af = airframe_from_vehicle_params(af);
+    let (af, mut cfg) = a.common.load()?;
+    let af = airframe_from_vehicle_params(af, &mut cfg, a.params.as_deref())?;
     let opts = ReplayOptions {
         mode: a.mode,
         ..ReplayOptions::default()
