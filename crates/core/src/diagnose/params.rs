@@ -41,16 +41,16 @@
 //!   and σ bounds its disturbance; a learnt floor there costs sensitivity to slowly
 //!   building faults (a 50 % loss of effectiveness, whose signature grows with the command,
 //!   is learnt before it is declared). When on: τ 30 s, k 6, clip 3: the scatter of f̂_lp in nominal flight is heavy-tailed
-//!   (bursts of 3-5 × its RMS in turbulence on ArduPlane SITL's shared nominal logs, the dev
-//!   data these were chosen on); 30 s is long against a detection (≤ 0.25 s) and short
-//!   against a change of weather; the clip bounds what one excursion teaches; outside a
-//!   calibration the learnt RMS rises at most ×2 per second, so a fault raises its own floor
-//!   by at most 7 % in the first 0.1 s (without that limit an undeclared fault's samples teach
-//!   the floor faster than it is declared: the arena's hard-overs were all missed).
-//! - servo-lag allowance 0 (off; the companion's adaptive floor uses 50 ms): 50 ms is the order of a hobby servo's slew over a step of a tenth of
-//!   its throw (ArduPilot SITL's 0.14 s per 60°); on the shared ArduPlane logs a mode
-//!   change's aileron step left a 4 rad/s² transient of f̂ for ≈ 0.1 s with the identified
-//!   delay + lag alone.
+//!   (turbulence bursts of several × its RMS), so the floor sits k RMS up; 30 s is long
+//!   against a detection (≤ 0.25 s) and short against a change of weather; the clip bounds
+//!   what one excursion teaches; outside a calibration the learnt RMS rises at most ×2 per
+//!   second, so a fault raises its own floor by at most 7 % in the first 0.1 s (an undeclared
+//!   fault must not teach the floor faster than it is declared).
+//! - servo-lag allowance 0 (off; the companion's adaptive floor uses 50 ms): 50 ms is the
+//!   order of a hobby servo's slew over a step of a tenth of its throw (ArduPilot SITL's
+//!   0.14 s per 60°).
+//! - How these were chosen (dev data: the shared ArduPlane logs; the arena's hard-overs
+//!   without the rise limit): `docs/measurements.md`, "ArduPlane SITL".
 //! - σ = 0.2 rad/s²: the largest turbulence level of the arena suites (seed 000's 0.5 is
 //!   a proof bound; with it only faults above ≈ 0.8 rad/s² are detectable).
 //! - margin 0.12 rad/s²: on top of σ, the estimation noise of f̂_lp that is not

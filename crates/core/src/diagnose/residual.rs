@@ -329,10 +329,8 @@ impl ResidualDetector {
             } else {
                 avg[i].min(self.noise_rms[i].max(base) * rise)
             };
-        }
-        let rms = self.noise_rms;
-        for i in 0..3 {
-            self.floor_axis[i] = self.sigma_rad_s2.max(self.noise_k * rms[i]) + self.margin_rad_s2;
+            self.floor_axis[i] =
+                self.sigma_rad_s2.max(self.noise_k * self.noise_rms[i]) + self.margin_rad_s2;
         }
     }
 
@@ -386,12 +384,12 @@ impl ResidualDetector {
                 rg,
             )
         };
-        let out = scaled(&self.floor_axis) > 1.0;
-        let servo_allow = self.servo_allowance(terms, out, dt_s);
+        let res_floor = scaled(&self.floor_axis);
+        let servo_allow = self.servo_allowance(terms, res_floor > 1.0, dt_s);
         let res_w = if servo_allow.max() > 0.0 {
             scaled(&(self.floor_axis + servo_allow))
         } else {
-            scaled(&self.floor_axis)
+            res_floor
         };
         let fnorm = f.norm();
         // r0 = κσ grows with the disturbance bound: the ball scales with the largest floor's
