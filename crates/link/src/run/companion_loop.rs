@@ -174,7 +174,8 @@ impl Edge {
         !self.low.is_empty() && self.low_served.elapsed() >= TICK_PERIOD
     }
 
-    /// Send the whole low-priority queue (bounded by its capacity), once per overdue tick.
+    /// Send the whole low-priority queue (bounded by its capacity): once per overdue tick,
+    /// and at the end.
     async fn send_all_low(&mut self) {
         self.low_served = Instant::now();
         self.sender.stamp();
@@ -195,11 +196,7 @@ impl Edge {
 
     /// Send whatever is still queued (a clean end loses nothing), then summarise.
     async fn finish(mut self) -> RunSummary {
-        self.sender.stamp();
-        let ids = self.comp.header_ids();
-        for m in self.low.drain(..) {
-            self.sender.send_one(&mut self.link, ids, &m).await;
-        }
+        self.send_all_low().await;
         let (detections, events) = self.comp.take_log();
         RunSummary {
             messages_in: self.messages_in,
@@ -337,8 +334,7 @@ pub async fn run_companion_with(
             _ = &mut shutdown => break,
             // Before the link, each at most once per TICK_PERIOD: the tick, and the reports
             // that waited a whole tick (a link that always has a datagram ready would
-            // otherwise starve both: measured in `tests/stream_backoff.rs`, no status set
-            // during a lockstep span on a fast machine).
+            // otherwise starve both).
             _ = tick.tick() => e.on_tick(live.as_deref()),
             _ = std::future::ready(()), if e.low_overdue() => e.send_all_low().await,
             r = e.link.recv(&mut e.buf) => match r {
