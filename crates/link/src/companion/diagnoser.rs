@@ -60,23 +60,15 @@ pub struct DiagnoserIn {
 /// The diagnoser stage.
 pub struct DiagnoserStage {
     diagnoser: Box<dyn Diagnoser>,
-    /// What a rebuild for the adaptive floor needs; None once the floor is decided.
-    pending_floor: Option<PendingFloor>,
+    /// `companion.floor = auto`: the adaptive-floor diagnoser, built at start and swapped in
+    /// once an external autopilot is found; None once decided (or for another mode).
+    pending_adaptive: Option<Box<dyn Diagnoser>>,
     warmup_s: f64,
     /// Diagnosis starts at this sample time (µs) after a start or reset.
     warm_until_us: Option<u64>,
     diag: Diagnosis,
     /// Timestamp (µs) of the last step; None after a reset.
     last_us: Option<u64>,
-}
-
-/// The inputs of the diagnoser's build, kept until `companion.floor = auto` is decided.
-struct PendingFloor {
-    kind: mavftc_core::build::DiagnoserKind,
-    model: ControlModel,
-    limits: Vec<f64>,
-    diagnosis: DiagnosisParams,
-    observer: mavftc_core::params::RbfParams,
 }
 
 /// The `[diagnosis]` parameters of the adaptive floor.
@@ -96,26 +88,16 @@ impl DiagnoserStage {
             FloorMode::Adaptive => adaptive(cfg),
             FloorMode::Auto | FloorMode::Fixed => cfg.diagnosis,
         };
-        let pending_floor = (cfg.companion.floor == FloorMode::Auto).then(|| PendingFloor {
-            kind: cfg.companion.diagnoser,
-            model,
-            limits: limits.clone(),
-            diagnosis: adaptive(cfg),
-            observer: cfg.observer,
-        });
-        // The adaptive build is checked now, so that deciding later cannot fail.
-        if let Some(p) = &pending_floor {
-            build::diagnoser(p.kind, p.model, &p.limits, &p.diagnosis, &p.observer)?;
-        }
+        let build = |d: &DiagnosisParams| {
+            build::diagnoser(cfg.companion.diagnoser, model, &limits, d, &cfg.observer)
+        };
+        let pending_adaptive = match cfg.companion.floor {
+            FloorMode::Auto => Some(build(&adaptive(cfg))?),
+            FloorMode::Adaptive | FloorMode::Fixed => None,
+        };
         Ok(Self {
-            diagnoser: build::diagnoser(
-                cfg.companion.diagnoser,
-                model,
-                &limits,
-                &diagnosis,
-                &cfg.observer,
-            )?,
-            pending_floor,
+            diagnoser: build(&diagnosis)?,
+            pending_adaptive,
             warmup_s: cfg.companion.warmup_s,
             warm_until_us: None,
             diag: Diagnosis::default(),
@@ -131,24 +113,16 @@ impl DiagnoserStage {
     }
 
     /// `companion.floor = auto`: decide once, at the first sample with a known autopilot —
-    /// beside anything but the built-in SITL the diagnoser is rebuilt with the adaptive floor
-    /// (one allocation, before the flight-phase gate has let anything be judged). Returns
-    /// true when it was rebuilt.
+    /// beside anything but the built-in SITL the adaptive-floor diagnoser takes over (before
+    /// the flight-phase gate has let anything be judged). Returns true when it did.
     pub fn decide_floor(&mut self, builtin_sitl: bool) -> bool {
-        let Some(p) = self.pending_floor.take() else {
-            return false;
-        };
-        if builtin_sitl {
-            return false;
-        }
-        match build::diagnoser(p.kind, p.model, &p.limits, &p.diagnosis, &p.observer) {
-            Ok(d) => {
+        match self.pending_adaptive.take() {
+            Some(d) if !builtin_sitl => {
                 self.diagnoser = d;
                 self.reset();
                 true
             }
-            // Checked at construction; keep the fixed floor if it ever fails.
-            Err(_) => false,
+            _ => false,
         }
     }
 

@@ -64,6 +64,23 @@ pub const EKF_POS_HORIZ: u16 = 8 | 16;
 /// EKF_UNINITIALIZED: must be clear.
 pub const EKF_UNINITIALIZED: u16 = 1024;
 
+/// The autopilot's flight mode as last seen: [`ModeWatch::changed`] tells a sample whose mode
+/// differs from the previous one (the gate's mode settle, the hold reference's re-take).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ModeWatch(Option<u32>);
+
+impl ModeWatch {
+    /// Whether `mode` differs from the last one seen (None: unknown, never a change); then
+    /// remember it.
+    pub fn changed(&mut self, mode: Option<u32>) -> bool {
+        let changed = matches!((self.0, mode), (Some(a), Some(b)) if a != b);
+        if mode.is_some() {
+            self.0 = mode;
+        }
+        changed
+    }
+}
+
 /// A value and its age (s, autopilot clock).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Fresh<T> {
@@ -192,8 +209,7 @@ pub struct PhaseGate {
     mode_settle_s: f64,
     stale_s: f64,
     state: Option<State>,
-    /// The flight mode last seen.
-    mode: Option<u32>,
+    mode: ModeWatch,
 }
 
 impl PhaseGate {
@@ -205,7 +221,7 @@ impl PhaseGate {
             mode_settle_s: p.phase_mode_settle_s,
             stale_s: p.phase_stale_s,
             state: None,
-            mode: None,
+            mode: ModeWatch::default(),
         }
     }
 
@@ -290,10 +306,7 @@ impl PhaseGate {
     /// A mode change while open (or settling after one) with the conditions holding starts a
     /// mode settle; the mode is remembered either way.
     fn on_mode(&mut self, state: State, mode: Option<u32>, ok: bool, now_us: u64) -> State {
-        let changed = matches!((self.mode, mode), (Some(a), Some(b)) if a != b);
-        if mode.is_some() {
-            self.mode = mode;
-        }
+        let changed = self.mode.changed(mode);
         match state {
             State::Open | State::ModeSettle { .. } if changed && self.mode_settle_s > 0.0 && ok => {
                 State::ModeSettle { since_us: now_us }

@@ -83,8 +83,7 @@ pub struct ReferenceStage {
     engaged_at_us: Option<u64>,
     hold_attitude: Option<UnitQuaternion<f64>>,
     source: MonitorSource,
-    /// The autopilot's flight mode last seen.
-    autopilot_mode: Option<u32>,
+    autopilot_mode: super::phase::ModeWatch,
 }
 
 impl ReferenceStage {
@@ -94,7 +93,7 @@ impl ReferenceStage {
             mode,
             engaged_at_us: None,
             hold_attitude: None,
-            autopilot_mode: None,
+            autopilot_mode: Default::default(),
             source: if mode == OutputMode::Monitor {
                 MonitorSource::Gyro
             } else {
@@ -176,12 +175,7 @@ impl Stage for ReferenceStage {
         }
         // A new flight mode (e.g. GUIDED, when the autopilot starts to follow): hold the
         // attitude it hands over, not the one of engagement (at boot: the parked aircraft's).
-        let mode_changed = matches!((self.autopilot_mode, input.autopilot_mode),
-            (Some(a), Some(b)) if a != b);
-        if input.autopilot_mode.is_some() {
-            self.autopilot_mode = input.autopilot_mode;
-        }
-        if engaged && mode_changed {
+        if self.autopilot_mode.changed(input.autopilot_mode) && engaged {
             if let Some(a) = input.attitude {
                 self.hold_attitude = Some(quat_from_euler(&a));
             }
