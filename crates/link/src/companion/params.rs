@@ -193,10 +193,12 @@ impl ParamsStage {
         let State::Asking(a) = &mut self.state else {
             return;
         };
+        // Only an answer to a name asked for says the autopilot answers (a log also holds
+        // echoes of other parameters' writes).
         if let Some(r) = a.requests.iter_mut().find(|r| r.name == name) {
             r.settled = true;
+            a.answered = true;
         }
-        a.answered = true;
         if let Some(v) = decode_param_value(value, param_type, a.enc) {
             a.table.insert(name.to_string(), v);
         }
@@ -415,6 +417,27 @@ mod tests {
             ChannelMap::from_airframe(&Airframe::cao2019()).summary()
         );
         assert!(out.is_empty(), "nothing asked: {:?}", names(&out));
+    }
+
+    #[test]
+    fn echoes_of_other_parameters_are_not_an_answer() {
+        // A recorded log holds PARAM_VALUE echoes of unrelated writes: without an answer to a
+        // name asked for, silence still falls back to the airframe (not a refused map).
+        let mut p = ParamsStage::new(&Airframe::cao2019(), ChannelMapSource::Autopilot, 2.0);
+        p.on_value("TKOFF_ALT", 120.0, 9);
+        let mut out = Vec::new();
+        let mut outcomes = Vec::new();
+        for i in 0..100 {
+            if i == 5 {
+                p.on_value("GCS_PID_MASK", 7.0, 9);
+            }
+            outcomes.extend(p.tick(i as f64 * 0.1, AP, &mut out));
+        }
+        assert_eq!(outcomes.len(), 1);
+        assert!(
+            matches!(outcomes[0], MapOutcome::Fallback(_)),
+            "{outcomes:?}"
+        );
     }
 
     #[test]
