@@ -15,6 +15,7 @@ mod common;
 
 use common::fake_ap::{CompanionUnderTest, FakeAutopilot, IntervalLimit};
 use mavftc::config::Config;
+use mavftc::link::companion::ingest::streams;
 use mavftc::link::companion::OutputMode;
 use mavftc::link::mapping;
 use mavftc::link::sitl_face::SitlOptions;
@@ -119,7 +120,8 @@ fn a_refused_rate_backs_off_to_the_largest_granted_and_runs_there() {
     );
     // The core streams granted; the messages this SITL does not stream are given up quietly.
     assert!(k.streams_granted >= 4, "{k:?}");
-    assert_eq!(k.streams_granted + k.streams_given_up, 11, "{k:?}");
+    let requested = (streams::FAST.len() + streams::SLOW.len()) as u64;
+    assert_eq!(k.streams_granted + k.streams_given_up, requested, "{k:?}");
     // It runs at the granted rate: every sample admitted and answered, reports going out.
     // (Before it settles the streams run at mixed rates: servo outputs and attitude may be
     // withheld as too old, and the 4 Hz start-up gaps reset the estimators; counted.)

@@ -19,6 +19,10 @@ Inputs: the driver's truth (`truth.json`, PX4 `time_boot_ms`: take-off, RTL, dis
   PX4 entered OFFBOARD to the freeze; the time from the companion's last setpoint before the
   freeze to PX4 leaving OFFBOARD (`last_setpoint_to_exit_s`, PX4 clock), the failsafe mode,
   and whether the companion reported the departure (its STATUSTEXT in companion.err).
+- `mode_changes` (from `companion.tlog`): each flight-mode change of PX4 with the PX4 time
+  (ms, the last HIGHRES_IMU before it) at which CURRENT_MODE and HEARTBEAT first showed it,
+  and `mode_lead_s`, the median of HEARTBEAT's lag behind CURRENT_MODE (how much sooner the
+  companion's flight-phase gate knows of a mode change through CURRENT_MODE).
 Contracts: pure function of the files; a missing file gives a score with `error`.
 """
 
@@ -75,6 +79,52 @@ def offboard(d: Path, truth: dict) -> dict:
     }
 
 
+CURRENT_MODE_ID = 436  # not in the pinned pymavlink's common.xml: read from the raw payload
+
+
+def mode_changes(tlog: Path) -> dict:
+    """The `mode_changes` figures (see the module doc)."""
+    import os
+    import statistics
+    import struct
+
+    os.environ.setdefault("MAVLINK20", "1")
+    from pymavlink import mavutil
+
+    m = mavutil.mavlink_connection(str(tlog))
+    t_ms, last = 0, {"HEARTBEAT": None, "CURRENT_MODE": None}
+    changed: dict[str, list[tuple[int, int]]] = {"HEARTBEAT": [], "CURRENT_MODE": []}
+    while True:
+        x = m.recv_match()
+        if x is None:
+            break
+        kind = x.get_type()
+        if kind == "HIGHRES_IMU":
+            t_ms = int(x.time_usec // 1000)
+            continue
+        if kind == "HEARTBEAT" and x.get_srcComponent() == 1 and x.autopilot == 12:
+            mode = x.custom_mode
+        elif kind == "CURRENT_MODE" or x.get_msgId() == CURRENT_MODE_ID:
+            payload = bytes(x.get_msgbuf()[10:14]).ljust(4, b"\0")  # MAVLink 2 trims zeros
+            mode, kind = struct.unpack("<I", payload)[0], "CURRENT_MODE"
+        else:
+            continue
+        if last[kind] is not None and last[kind] != mode:
+            changed[kind].append((t_ms, mode))
+        last[kind] = mode
+    hb, cm = changed["HEARTBEAT"], changed["CURRENT_MODE"]
+    out = []
+    for i, (t_hb, mode) in enumerate(hb):
+        lo = hb[i - 1][0] if i else -1
+        hi = hb[i + 1][0] if i + 1 < len(hb) else float("inf")
+        t_cm = next((t for t, k in cm if k == mode and lo < t < hi), None)
+        out.append({"mode": hex(mode), "heartbeat_ms": t_hb, "current_mode_ms": t_cm})
+    leads = [(c["heartbeat_ms"] - c["current_mode_ms"]) / 1000 for c in out
+             if c["current_mode_ms"] is not None]
+    return {"changes": out, "current_mode_only": len(cm) - len(leads),
+            "mode_lead_s": round(statistics.median(leads), 3) if leads else None}
+
+
 def score(d: Path) -> dict:
     try:
         truth = json.loads((d / "truth.json").read_text())
@@ -113,13 +163,15 @@ def score(d: Path) -> dict:
         "flight_s": round((flight_end - truth.get("takeoff_ms", 0)) / 1000, 1),
         "run_s": round(end_ms / 1000, 1),
     }
+    if (d / "companion.tlog").exists():
+        out["mode_changes"] = mode_changes(d / "companion.tlog")
     if "companion_frozen_ms" in truth and (d / "companion.tlog").exists():
         out["offboard"] = offboard(d, truth)
     return out
 
 
 HEADER = (f"{'flight':<16} {'FA':>3} {'after':>5} {'blamed elem':<11} {'gyro Hz':>7} "
-          f"{'acks ok/no':>10} {'flight s':>8} {'landed':<6} {'msgs in':>8}")
+          f"{'acks ok/no':>10} {'flight s':>8} {'landed':<6} {'msgs in':>8} {'mode lead s':>11}")
 
 
 def row(name: str, s: dict) -> str:
@@ -130,7 +182,8 @@ def row(name: str, s: dict) -> str:
     blamed = ("yes" if s["fault_blamed_on_element"] else "no") if s["faults"] else "-"
     return (f"{name:<16} {len(s['false_alarms']):>3} {len(s['after_fault']):>5} {blamed:<11} "
             f"{st['gyro_rate_hz']:>7} {acks:>10} {s['flight_s']:>8} "
-            f"{'yes' if s['landed'] else 'no':<6} {s['messages_in']!s:>8}")
+            f"{'yes' if s['landed'] else 'no':<6} {s['messages_in']!s:>8} "
+            f"{s.get('mode_changes', {}).get('mode_lead_s')!s:>11}")
 
 
 def main(argv) -> int:

@@ -117,6 +117,17 @@ def test_streams_granted_at_full_rate(flights, name):
     assert s["gap_resets"] == 0 and s["telemetry_losses"] == 0, s
 
 
+@pytest.mark.parametrize("name", NOMINAL)
+def test_mode_changes_known_from_current_mode(flights, name):
+    """PX4 grants CURRENT_MODE and sends it at a mode change: the RTL is shown by it no later
+    than by the 1 Hz HEARTBEAT (the flight-phase gate's mode settle starts from the first)."""
+    mc = flown(flights, name)["score"]["mode_changes"]
+    rtl = [c for c in mc["changes"] if c["mode"] == hex(0x0504_0000)]
+    assert rtl and rtl[0]["current_mode_ms"] is not None, mc
+    assert rtl[0]["current_mode_ms"] <= rtl[0]["heartbeat_ms"], mc
+    assert mc["mode_lead_s"] is not None and mc["mode_lead_s"] >= 0, mc
+
+
 def test_channel_map_read_from_px4_at_connect(flights):
     """PWM_MAIN_FUNCn (integers bit-for-bit in the float) → servo k → CA_SV_CS{k-1}_TYPE: the
     map comes from the autopilot and is reported (SIH has no PWM_MAIN_MIN/MAX: said)."""

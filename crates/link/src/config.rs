@@ -133,7 +133,7 @@ mavftc_core::param_set! {
         min_height_m: f64 = 2.0, "m", [0, 1000],
             "flight-phase gate: the detector judges only this high above home (GLOBAL_POSITION_INT relative_alt, where sent): below it the wheels touch and ground effect changes the moments (a touch-down at 2-3 m/s sink is a fault for a model of free flight); 0 = no height check";
         phase_mode_settle_s: f64 = 1.0, "s", [0, 60],
-            "flight-phase gate: after the autopilot changes its flight mode (HEARTBEAT custom_mode) the detector recalibrates this long (autopilot time) instead of judging the mode change's own transient; a persisting fault is judged when it ends; 0 = judge through mode changes";
+            "flight-phase gate: after the autopilot changes its flight mode (custom_mode of HEARTBEAT or CURRENT_MODE, which PX4 sends at the change) the detector recalibrates this long (autopilot time) instead of judging the mode change's own transient; a persisting fault is judged when it ends; 0 = judge through mode changes";
         phase_stale_s: f64 = 3.0, "s", [0.1, 60],
             "flight-phase gate: a HEARTBEAT, VFR_HUD, EKF_STATUS_REPORT or EXTENDED_SYS_STATE older than this (autopilot time, by the gyro stream) closes the gate; 3 periods of the autopilots' default 1 Hz streams";
         rate_loop_tau_s: f64 = 0.1, "s", [0.005, 5],

@@ -350,6 +350,7 @@ impl Ingest {
                 | Inbound::NavController { .. }
                 | Inbound::Pressure { .. }
                 | Inbound::GlobalPosition { .. }
+                | Inbound::CurrentMode { .. }
         );
         if flight && self.admit(sys, comp, now_s) {
             self.flight.observe((sys, comp), msg);

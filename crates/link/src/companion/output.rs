@@ -65,7 +65,7 @@ pub struct OutputIn {
     pub target: (u8, u8),
     /// The flight-phase gate is open (armed, in flight, settled).
     pub flying: bool,
-    /// The autopilot's HEARTBEAT custom_mode, if known.
+    /// The autopilot's flight mode (HEARTBEAT / CURRENT_MODE custom_mode), if known.
     pub autopilot_mode: Option<u32>,
     /// The autopilot's throttle (VFR_HUD, 0..1), if known.
     pub throttle_frac: Option<f64>,

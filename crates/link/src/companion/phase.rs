@@ -37,8 +37,8 @@
 //! diagnoser's `warmup_s`. Until a failing value is seen, a missing one ("no VFR_HUD", ...)
 //! is not reported for `phase_stale_s` after the first sample (messages arrive in any order).
 //!
-//! A change of an external autopilot's flight mode (HEARTBEAT `custom_mode`; the built-in SITL's
-//! carries its control source instead and is not given to the gate) while open holds the
+//! A change of an external autopilot's flight mode (`custom_mode` of HEARTBEAT or CURRENT_MODE,
+//! whichever came last; the built-in SITL's carries its control source instead and is not given to the gate) while open holds the
 //! judgement for `phase_mode_settle_s` (sample time; 0 = never): the mode change's own
 //! transient (an attitude, rate or throttle step the model's servo and thrust terms do not
 //! follow) is the diagnoser's calibration ([`PhaseGate::conditions_hold`] true, not
@@ -92,7 +92,7 @@ pub struct Fresh<T> {
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct PhaseIn {
     pub armed: Option<Fresh<bool>>,
-    /// The autopilot's flight mode (HEARTBEAT `custom_mode`).
+    /// The autopilot's flight mode (`custom_mode` of the latest HEARTBEAT or CURRENT_MODE).
     pub mode: Option<u32>,
     /// Height above home (m, GLOBAL_POSITION_INT `relative_alt`).
     pub height_m: Option<Fresh<f64>>,

@@ -17,7 +17,7 @@
 //!   `reference_from_boot`).
 //! - `rates`/`attitude`, `"hold"`: `hold_gain_1_s` × the attitude error (axis-angle, each
 //!   component wrapped to ±π) to the attitude measured at engagement, re-taken whenever the
-//!   autopilot changes its flight mode (HEARTBEAT `custom_mode`: entering GUIDED or OFFBOARD
+//!   autopilot changes its flight mode (HEARTBEAT / CURRENT_MODE `custom_mode`: entering GUIDED or OFFBOARD
 //!   hands over the attitude flown then) and at every sample while the autopilot does not
 //!   follow the companion (`ReferenceIn::following`: PX4 outside OFFBOARD); zero until both
 //!   are known. Unless `hold_heading`, only the bank and pitch are held and the yaw follows a
@@ -49,7 +49,7 @@ pub struct ReferenceIn {
     pub nav_attitude: Option<(f64, f64)>,
     /// Whether the autopilot is the built-in SITL (`reference = "auto"` scripts only there).
     pub builtin_sitl: bool,
-    /// The autopilot's flight mode (HEARTBEAT `custom_mode`): a change re-takes the hold.
+    /// The autopilot's flight mode (HEARTBEAT / CURRENT_MODE `custom_mode`): a change re-takes the hold.
     pub autopilot_mode: Option<u32>,
     /// The autopilot flies the companion's setpoints (`Output::following`): while it does
     /// not, the hold attitude is re-taken at every sample (the reference tracks the aircraft).

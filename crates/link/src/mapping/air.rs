@@ -14,6 +14,9 @@
 //! - SCALED_PRESSURE: `press_abs` hPa → Pa, `temperature` cdegC → K, `time_boot_ms` → µs.
 //! - GLOBAL_POSITION_INT: `vz` cm/s → m/s (NED, positive down), `relative_alt` mm → m (above
 //!   home), `time_boot_ms` → µs.
+//! - CURRENT_MODE: `custom_mode` (the same value as HEARTBEAT's `custom_mode`; PX4 sends it
+//!   when its vehicle status changes, so a mode change arrives within tens of ms instead of at
+//!   the next 1 Hz HEARTBEAT).
 //!
 //! Outbound, for the built-in SITL: [`vfr_hud`] and [`ekf_status_report`] (the reverse
 //! conversions).
@@ -62,6 +65,9 @@ pub fn decode_air(msg: &MavMessage) -> Option<Result<Inbound, Reject>> {
             time_us: m.time_boot_ms as u64 * 1000,
             vz_m_s: m.vz as f64 * 0.01,
             relative_alt_m: m.relative_alt as f64 * 1e-3,
+        }),
+        MavMessage::CURRENT_MODE(m) => Ok(Inbound::CurrentMode {
+            custom_mode: m.custom_mode,
         }),
         _ => return None,
     })
@@ -214,6 +220,17 @@ mod tests {
                 time_us: 2000,
                 vz_m_s: -2.5,
                 relative_alt_m: 12.345,
+            })
+        );
+        let m = MavMessage::CURRENT_MODE(d::CURRENT_MODE_DATA {
+            custom_mode: 0x0504_0000,
+            intended_custom_mode: 0x0304_0000,
+            ..Default::default()
+        });
+        assert_eq!(
+            decode(&m),
+            Ok(Inbound::CurrentMode {
+                custom_mode: 0x0504_0000
             })
         );
     }

@@ -128,6 +128,10 @@ pub enum Inbound {
         climb_m_s: f64,
         throttle_frac: f64,
     },
+    /// CURRENT_MODE's `custom_mode` (as HEARTBEAT's; the mode in force, not the intended one).
+    CurrentMode {
+        custom_mode: u32,
+    },
     /// EXTENDED_SYS_STATE's MAV_LANDED_STATE value.
     ExtendedSysState {
         landed_state: u8,

@@ -1,8 +1,8 @@
 //! The autopilot's flight-phase, air-data and reference values as last received, with their
 //! age on the autopilot's clock.
 //!
-//! Inputs ([`FlightData::observe`]): decoded HEARTBEAT (armed flag, system status),
-//! EXTENDED_SYS_STATE, VFR_HUD, EKF_STATUS_REPORT, SCALED_PRESSURE, PID_TUNING,
+//! Inputs ([`FlightData::observe`]): decoded HEARTBEAT (armed flag, system status, flight
+//! mode), CURRENT_MODE (flight mode; the newer of it and HEARTBEAT's wins), EXTENDED_SYS_STATE, VFR_HUD, EKF_STATUS_REPORT, SCALED_PRESSURE, PID_TUNING,
 //! NAV_CONTROLLER_OUTPUT and GLOBAL_POSITION_INT with their sender; ([`FlightData::on_sample`])
 //! each admitted gyro sample's time (µs) and accelerometer (specific force, m/s², body FRD).
 //! Outputs: the gate's [`PhaseIn`], the [`AirData`] accessor and the autopilot's own rate
@@ -62,8 +62,10 @@ struct Seen<T> {
 #[derive(Debug, Clone, Default)]
 pub struct FlightData {
     clock_us: Option<u64>,
-    /// HEARTBEAT (armed, MAV_STATE, custom_mode).
-    armed: Option<Seen<(bool, u8, u32)>>,
+    /// HEARTBEAT (armed, MAV_STATE).
+    armed: Option<Seen<(bool, u8)>>,
+    /// The flight mode (`custom_mode`) of the latest HEARTBEAT or CURRENT_MODE.
+    mode: Option<Seen<u32>>,
     landed: Option<Seen<u8>>,
     airspeed: Option<Seen<f64>>,
     throttle: Option<Seen<f64>>,
@@ -102,7 +104,11 @@ impl FlightData {
                 system_status,
                 custom_mode,
                 ..
-            } => self.armed = self.seen(from, (armed, system_status, custom_mode)),
+            } => {
+                self.armed = self.seen(from, (armed, system_status));
+                self.mode = self.seen(from, custom_mode);
+            }
+            Inbound::CurrentMode { custom_mode } => self.mode = self.seen(from, custom_mode),
             Inbound::ExtendedSysState { landed_state } => {
                 self.landed = self.seen(from, landed_state)
             }
@@ -148,6 +154,7 @@ impl FlightData {
         }
         self.clock_us = Some(t_us);
         fill(&mut self.armed, t_us);
+        fill(&mut self.mode, t_us);
         fill(&mut self.landed, t_us);
         fill(&mut self.airspeed, t_us);
         fill(&mut self.throttle, t_us);
@@ -180,7 +187,7 @@ impl FlightData {
                 value: f.value.0,
                 age_s: f.age_s,
             }),
-            mode: self.fresh(ap, &self.armed).map(|f| f.value.2),
+            mode: self.fresh(ap, &self.mode).map(|f| f.value),
             height_m: self.fresh(ap, &self.height),
             landed_state: self.fresh(ap, &self.landed),
             airspeed_m_s: self.fresh(ap, &self.airspeed),
@@ -322,5 +329,41 @@ mod tests {
         assert!(f.phase_in(ap).airspeed_m_s.is_some());
         f.on_sample(ap, 1_000, None);
         assert!(f.phase_in(ap).airspeed_m_s.is_none());
+    }
+
+    #[test]
+    fn the_mode_is_the_latest_of_heartbeat_and_current_mode() {
+        let ap = (1, 1);
+        let hb = |custom_mode| Inbound::Heartbeat {
+            autopilot: crate::mapping::AutopilotKind::Px4,
+            is_vehicle: true,
+            custom_mode,
+            armed: true,
+            system_status: 4,
+        };
+        let mut f = FlightData::default();
+        f.observe(ap, &hb(0x0304_0000));
+        f.on_sample(ap, 1_000_000, None);
+        assert_eq!(f.phase_in(ap).mode, Some(0x0304_0000));
+        // PX4's CURRENT_MODE at the change, before the next 1 Hz HEARTBEAT.
+        f.observe(
+            ap,
+            &Inbound::CurrentMode {
+                custom_mode: 0x0504_0000,
+            },
+        );
+        let p = f.phase_in(ap);
+        assert_eq!(p.mode, Some(0x0504_0000));
+        assert_eq!(p.armed.map(|a| a.value), Some(true), "the armed flag stays");
+        f.observe(ap, &hb(0x0504_0000));
+        assert_eq!(f.phase_in(ap).mode, Some(0x0504_0000));
+        // Another sender's CURRENT_MODE is not the autopilot's mode.
+        f.observe(
+            (2, 1),
+            &Inbound::CurrentMode {
+                custom_mode: 0x0204_0000,
+            },
+        );
+        assert_eq!(f.phase_in(ap).mode, None, "the latest mode came from another sender");
     }
 }

@@ -9,10 +9,14 @@
 //! settled, one [`Outcome`] to say (STATUSTEXT and event).
 //!
 //! Two groups: fast (HIGHRES_IMU, ATTITUDE, SERVO_OUTPUT_RAW, ATTITUDE_TARGET, VFR_HUD,
-//! PID_TUNING) at `stream_rate_hz`, slow (EKF_STATUS_REPORT, EXTENDED_SYS_STATE,
+//! PID_TUNING, CURRENT_MODE) at `stream_rate_hz`, slow (EKF_STATUS_REPORT, EXTENDED_SYS_STATE,
 //! NAV_CONTROLLER_OUTPUT, SCALED_PRESSURE, GLOBAL_POSITION_INT) at `slow_stream_rate_hz`.
 //! Message ids are numbers on the wire: PID_TUNING (194) and EKF_STATUS_REPORT (193) are
-//! ArduPilot's, asked for by id whether or not our dialect decodes them.
+//! ArduPilot's, asked for by id whether or not our dialect decodes them. CURRENT_MODE is in
+//! the fast group for its latency, not its rate: PX4 sends it only when its vehicle status is
+//! published (~2 Hz, and at once on a mode change) at any requested interval, so the fast
+//! interval makes a mode change known within one such interval of it, where HEARTBEAT's
+//! 1 Hz (PX4 refuses a faster one) leaves up to 1 s (measured: docs/measurements.md).
 //!
 //! Contracts:
 //! - the group's *leader* (its first stream not given up) searches the rate; the others wait
@@ -57,13 +61,14 @@ pub const PID_TUNING: u32 = 194;
 pub const EKF_STATUS_REPORT: u32 = 193;
 
 /// The fast group, the leader first.
-pub const FAST: [u32; 6] = [
+pub const FAST: [u32; 7] = [
     ids::HIGHRES_IMU,
     ids::ATTITUDE,
     ids::SERVO_OUTPUT_RAW,
     ids::ATTITUDE_TARGET,
     d::VFR_HUD_DATA::ID,
     PID_TUNING,
+    d::CURRENT_MODE_DATA::ID,
 ];
 /// The slow group, the leader first.
 pub const SLOW: [u32; 5] = [

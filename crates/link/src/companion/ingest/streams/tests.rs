@@ -80,7 +80,7 @@ fn arduplane_at_50_hz_settles_at_40_hz() {
     assert_eq!(o.severity, 4);
     assert!(o.detail.is_empty());
     let c = s.counts();
-    assert_eq!((c.granted, c.given_up), (11, 0));
+    assert_eq!((c.granted, c.given_up), ((FAST.len() + SLOW.len()) as u64, 0));
     assert_eq!((c.fast_interval_us, c.slow_interval_us), (25_000, 100_000));
     assert_eq!(c.too_fast_texts, 4);
 }
@@ -92,7 +92,7 @@ fn px4_grants_at_once_and_unknown_messages_are_given_up_quietly() {
     let (o, seen) = against(1_000, &unknown, &[], &mut s);
     assert_eq!(
         seen.len(),
-        11,
+        FAST.len() + SLOW.len(),
         "each asked once; the slow leader given up hands over"
     );
     assert_eq!(s.granted_hz(ids::HIGHRES_IMU), Some(250.0));

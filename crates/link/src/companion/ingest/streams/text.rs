@@ -10,13 +10,14 @@ use super::{GaveUp, Rates, Request, State, FAST, SLOW};
 
 /// A stream's name for the outcome text.
 pub fn name(id: u32) -> &'static str {
-    const NAMES: [&str; 11] = [
+    const NAMES: [&str; 12] = [
         "HIGHRES_IMU",
         "ATTITUDE",
         "SERVO_OUTPUT_RAW",
         "ATTITUDE_TARGET",
         "VFR_HUD",
         "PID_TUNING",
+        "CURRENT_MODE",
         "EKF_STATUS_REPORT",
         "EXTENDED_SYS_STATE",
         "NAV_CONTROLLER_OUTPUT",
