@@ -17,9 +17,7 @@ if [ ! -x .venv/bin/python ]; then
   exit 1
 fi
 # The ArduPlane and PX4 SITL flights (tests/python/test_arduplane.py, test_px4.py) run here and
-# print their figures tables; the issues' acceptance criteria on them (markers
-# arduplane_criteria, px4_criteria) are not reliably met yet and run only on request:
-# `pytest -m arduplane_criteria ...` (README "ArduPlane"), `pytest -m px4_criteria ...` (README
-# "PX4": a nominal flight's mode change is judged before PX4's 1 Hz HEARTBEAT shows it, 1 false
-# alarm in 21 nominal flights measured).
-.venv/bin/python -m pytest -q tests/python -m "not arduplane_criteria and not px4_criteria"
+# print their figures tables, PX4's acceptance criteria (marker px4_criteria) included.
+# ArduPlane's (marker arduplane_criteria) are not met yet and run only on request:
+# `pytest -m arduplane_criteria ...` (README "ArduPlane": 1 false alarm per nominal flight).
+.venv/bin/python -m pytest -q tests/python -m "not arduplane_criteria"

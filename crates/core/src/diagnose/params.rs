@@ -24,7 +24,10 @@
 //! of it (a distance after scaling each axis by 1/σ_i, compared with 1). Off, σ_i = σ + margin
 //! on every axis and the test is the one above. Each σ_i is then widened by the servo-lag
 //! allowance `|(B u)_i − (B u)_slow,i|`, (B u)_slow the control term through a further
-//! first-order lag of `servo_lag_uncertainty_s` (non-zero only while the command moves).
+//! first-order lag of `servo_lag_uncertainty_s` (non-zero only while the command moves),
+//! and by `model_sigma_k` × the 1-σ band of the airframe's identified uncertainties
+//! (`crate::model::sigma`; zero for an airframe without them). While f̂ is out of the set
+//! without these allowances they can only shrink (a reaction to a fault does not widen them).
 //!
 //! The second, shorter debounce is for excursions far above the threshold (a hard-over, a
 //! large stuck angle): the hold time exists to ride out noise and transients that cross the
@@ -129,6 +132,11 @@ crate::param_set! {
         /// by the change of B u over one further lag, so it is 0 while the command is steady.
         servo_lag_uncertainty_s: f64 = 0.0, "s", [0.0, 1.0],
             "each axis's floor is widened by |B u − B u slowed by one further first-order lag of this time constant|: the servo may be this much slower than modelled (0 = off)";
+        /// The airframe's own uncertainties (`mavftc identify` writes the fit's standard errors
+        /// and, for a term the log did not excite, the template's allowance); none in a file
+        /// without `sigma` keys, so this changes nothing for such an airframe.
+        model_sigma_k: f64 = 3.0, "-", [0.0, 10.0],
+            "each axis's floor is widened by model_sigma_k × the 1-σ band of the model's prediction that the airframe's sigma keys give at the present rates and deflections (Σ|σ_term × its regressor|); 0 = ignore them";
         rel_error_a: f64 = 0.2, "-", [0.0, 2.0],
             "relative model error ρ_A on the rate-damping part I⁻¹ D y of A(y) y";
         /// A common factor on the whole inertia leaves this part exact, unequal errors on its

@@ -43,11 +43,13 @@
 //! The ball test's radius scales with the largest floor's growth over σ + margin (r0 = κσ is
 //! proportional to the disturbance bound).
 //!
-//! The servo-lag allowance widens σ_i by `|(B u)_i − (B u)_slow,i|` (see
-//! [`super::params`]): the real surface may trail the model's by one further lag. While f̂ is
-//! out of the set without the allowance, the allowance can only shrink, so a command that
-//! reacts to a fault (the autopilot's loop, the FTC's compensation) never raises the floor the
-//! fault is judged by.
+//! The allowance widens σ_i by `|(B u)_i − (B u)_slow,i| + k_σ band_i` (see
+//! [`super::params`]): the real surface may trail the model's by one further lag, and the
+//! airframe's identified 1-σ uncertainties give a band on the prediction at the present rates
+//! and deflections (`ModelTerms::uncertainty`, `crate::model::sigma`; zero for an airframe
+//! without them), of which `model_sigma_k` are allowed. While f̂ is out of the set without the
+//! allowance, the allowance can only shrink, so a command that reacts to a fault (the
+//! autopilot's loop, the FTC's compensation) never raises the floor the fault is judged by.
 //!
 //! A second, independent test uses seed 000's ball: ‖e_m‖ > ball_factor · κσ + ball_noise
 //! (the noise term because κσ bounds the disturbance's share of e_m, not the gyro noise).
@@ -143,6 +145,9 @@ pub struct ModelTerms {
     pub gyroscopic: Vec3,
     /// Control term `B u`.
     pub control: Vec3,
+    /// The 1-σ band of the model's prediction from the airframe's identified uncertainties
+    /// (`ControlModel::uncertainty_band`; zero without them).
+    pub uncertainty: Vec3,
 }
 
 impl ModelTerms {
@@ -152,6 +157,7 @@ impl ModelTerms {
             damping: model.damping_term(y),
             gyroscopic: model.gyroscopic_term(y),
             control: model.b() * u,
+            uncertainty: model.uncertainty_band(y, u),
         }
     }
 
@@ -160,6 +166,7 @@ impl ModelTerms {
         self.damping += (x.damping - self.damping) * a;
         self.gyroscopic += (x.gyroscopic - self.gyroscopic) * a;
         self.control += (x.control - self.control) * a;
+        self.uncertainty += (x.uncertainty - self.uncertainty) * a;
     }
 }
 
@@ -205,8 +212,10 @@ pub struct ResidualDetector {
     servo_lag_s: f64,
     /// The control term through that further lag (rad/s²); None after a reset.
     control_slow: Option<Vec3>,
-    /// The servo-lag allowance in force (rad/s² per axis).
+    /// The allowance in force (rad/s² per axis): servo lag plus the identified uncertainty.
     servo_allow: Vec3,
+    /// `model_sigma_k`: how many 1-σ of the identified uncertainty the floor allows.
+    sigma_k: f64,
     rho_a: f64,
     rho_g: f64,
     rho_b: f64,
@@ -241,6 +250,7 @@ impl ResidualDetector {
             servo_lag_s: p.servo_lag_uncertainty_s,
             control_slow: None,
             servo_allow: Vec3::zeros(),
+            sigma_k: p.model_sigma_k,
             noise_ms: Vec3::zeros(),
             noise_w: 0.0,
             floor_axis: Vec3::repeat(floor),
@@ -334,14 +344,15 @@ impl ResidualDetector {
         }
     }
 
-    /// The servo-lag allowance per axis (rad/s²): how far B u has moved from its
-    /// further-lagged copy. While f̂ is out of the set without the allowance (`out`), it may
+    /// The allowance per axis (rad/s²): how far B u has moved from its further-lagged copy,
+    /// plus `sigma_k` × the identified 1-σ band. While f̂ is out of the set without the
+    /// allowance (`out`), it may
     /// only shrink: a command that moves with or after f̂ (the autopilot's or the FTC's
     /// reaction to a fault) must not widen the floor the fault is judged by; a command step
     /// that came first (a mode change) carries its allowance through the transient it causes.
     fn servo_allowance(&mut self, terms: &ModelTerms, out: bool, dt_s: f64) -> Vec3 {
         let slow = self.control_slow.get_or_insert(terms.control);
-        let fresh = (terms.control - *slow).abs();
+        let fresh = (terms.control - *slow).abs() + terms.uncertainty * self.sigma_k;
         if self.servo_lag_s > 0.0 && dt_s > 0.0 {
             *slow += (terms.control - *slow) * (1.0 - (-dt_s / self.servo_lag_s).exp());
         } else {
@@ -589,6 +600,41 @@ mod tests {
     }
 
     #[test]
+    fn an_error_inside_the_identified_band_is_not_a_fault_and_the_band_does_not_grow_out() {
+        let p = DiagnosisParams::default();
+        let quiet = ModelTerms {
+            uncertainty: Vec3::new(0.0, 0.0, 0.5),
+            ..ModelTerms::default()
+        };
+        // A yaw error of 1.2 rad/s²: beyond σ + margin, inside 3 × the 0.5 band.
+        let f = Vec3::new(0.0, 0.0, 1.2);
+        assert!(1.2 > p.sigma_rad_s2 + p.margin_rad_s2);
+        let mut d = ResidualDetector::new(&p, f64::INFINITY);
+        // The band is in force from the first step inside the set (nominal flight before).
+        d.step(&Vec3::zeros(), &quiet, &Vec3::zeros(), 0.01);
+        for _ in 0..100 {
+            assert!(!d.step(&f, &quiet, &Vec3::zeros(), 0.01).above);
+        }
+        let off = DiagnosisParams {
+            model_sigma_k: 0.0,
+            ..p
+        };
+        let mut d = ResidualDetector::new(&off, f64::INFINITY);
+        assert!((0..100).any(|_| d.step(&f, &quiet, &Vec3::zeros(), 0.01).above));
+        // Out of the set, a band that grows with the reaction (the deflection that answers a
+        // fault) does not widen the floor the fault is judged by.
+        let mut d = ResidualDetector::new(&p, f64::INFINITY);
+        let big = Vec3::new(0.0, 0.0, 3.0);
+        d.step(&Vec3::zeros(), &quiet, &Vec3::zeros(), 0.01);
+        assert!(d.step(&big, &quiet, &Vec3::zeros(), 0.01).above);
+        let reacting = ModelTerms {
+            uncertainty: Vec3::new(0.0, 0.0, 2.0),
+            ..ModelTerms::default()
+        };
+        assert!((0..100).all(|_| d.step(&big, &reacting, &Vec3::zeros(), 0.01).above));
+    }
+
+    #[test]
     fn model_error_is_not_a_fault() {
         let p = DiagnosisParams::default();
         let mut d = ResidualDetector::new(&p, f64::INFINITY);
@@ -596,6 +642,7 @@ mod tests {
             damping: Vec3::new(-3.0, 0.5, 0.1),
             gyroscopic: Vec3::new(0.1, -0.4, 0.05),
             control: Vec3::new(2.0, -1.0, 0.3),
+            uncertainty: Vec3::zeros(),
         };
         // 20 % error on every term plus a disturbance at the bound.
         let f = t.damping * 0.2 - t.gyroscopic * 0.2 - t.control * 0.2 + Vec3::new(0.0, 0.0, 0.2);

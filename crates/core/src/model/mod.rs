@@ -24,8 +24,10 @@
 //! gyroscopic term without one), so both forms give the same `A`, `B`, `Q` (tested).
 
 pub mod schedule;
+pub mod sigma;
 
 pub use schedule::{FlightCondition, AIRSPEED_FLOOR_M_S, LEVEL_FLIGHT_SPECIFIC_FORCE_M_S2};
+pub use sigma::TermSigma;
 
 use crate::airframe::Form;
 use crate::{Airframe, Effectiveness, Mat3, SurfaceVec, Vec3};
@@ -51,6 +53,9 @@ pub struct ControlModel {
     gyroscopic: bool,
     /// The unscheduled matrices and the reference condition ([`schedule`]).
     reference: Option<schedule::Reference>,
+    /// The 1-σ uncertainties of the terms at this condition ([`sigma`]), if the airframe has
+    /// them.
+    sigma: Option<TermSigma>,
 }
 
 /// Relative errors applied to a model to study mismatch (1.0 = exact).
@@ -133,6 +138,7 @@ impl ControlModel {
             q: inertia_inv * m0,
             gyroscopic: true,
             reference: None,
+            sigma: None,
         };
         let reference = schedule::Reference::of(
             &model,
@@ -178,6 +184,7 @@ impl ControlModel {
             q: c0 + schedule::specific_force_term(&k, &LEVEL_FLIGHT_SPECIFIC_FORCE_M_S2),
             gyroscopic,
             reference: None,
+            sigma: TermSigma::of(af),
         };
         let mut reference = schedule::Reference::of(
             &model,
@@ -186,6 +193,7 @@ impl ControlModel {
             k,
         );
         reference.q_aero = c0;
+        reference.sigma = model.sigma;
         Self {
             reference: Some(reference),
             ..model
@@ -209,6 +217,7 @@ impl ControlModel {
             q: Vec3::zeros(),
             gyroscopic: false,
             reference: None,
+            sigma: None,
         }
     }
 

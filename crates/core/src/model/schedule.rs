@@ -11,6 +11,7 @@
 //! B, constant moments      × ρV² / (ρ0 V0²)   (dynamic pressure)
 //! K (a_y, a_z)             not scaled, evaluated at the measured specific force
 //! gyroscopic −I⁻¹(x × I x) not scaled
+//! 1-σ uncertainties        with their terms (`super::sigma`)
 //! ```
 //!
 //! Contracts: no allocation; scheduling always starts from the reference matrices, so it
@@ -57,6 +58,8 @@ pub(crate) struct Reference {
     pub q_aero: Vec3,
     /// K (rad/s² per m/s²) on (a_y, a_z).
     pub specific_force: Matrix3x2<f64>,
+    /// The 1-σ uncertainties of the terms at the reference.
+    pub sigma: Option<super::TermSigma>,
 }
 
 impl Reference {
@@ -69,6 +72,7 @@ impl Reference {
             b: m.b,
             q_aero: m.q,
             specific_force: k,
+            sigma: m.sigma,
         }
     }
 }
@@ -116,6 +120,7 @@ impl ControlModel {
             damping: r.damping * k_damping,
             b: r.b * k_qbar,
             q: r.q_aero * k_qbar + specific_force_term(&r.specific_force, &a),
+            sigma: r.sigma.map(|s| s.scheduled(k_damping, k_qbar, &a)),
             ..*self
         }
     }
