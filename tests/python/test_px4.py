@@ -63,6 +63,11 @@ FLIGHTS = {
     "offboard": (OFFBOARD_RUN, ["--duration", "100", "--offboard-wait", "60",
                                 "--freeze-companion-after", "20", "--freeze-s", "8",
                                 "--seed", "45", "--land"]),
+    # the same in attitude mode (attitude quaternion + held throttle in OFFBOARD).
+    "offboard_attitude": (["--mode", "attitude"] + OFFBOARD_RUN[2:],
+                          ["--duration", "100", "--offboard-wait", "60",
+                           "--freeze-companion-after", "20", "--freeze-s", "8",
+                           "--seed", "46", "--land"]),
 }
 # PX4: COM_OF_LOSS_T 1 s, then COM_FAIL_ACT_T 5 s of hold before the failsafe action.
 OFFBOARD_EXIT_MAX_S = 8.0
@@ -190,9 +195,26 @@ def test_offboard_flight_boot_to_offboard_without_false_alarm(flights):
 @pytest.mark.px4_criteria
 def test_offboard_handback_to_px4_without_false_alarm(flights):
     """PX4 takes back control for RTL up to 1 s before its 1 Hz HEARTBEAT shows it; the
-    companion sees it from PX4's ATTITUDE_TARGET coming back (absent in OFFBOARD rate
-    control) and holds judgement through the handback's transient."""
+    companion sees it from CURRENT_MODE (and from PX4's ATTITUDE_TARGET coming back, absent in
+    OFFBOARD rate control) and holds judgement through the handback's transient."""
     s = flown(flights, "offboard")["score"]
+    assert s["false_alarms"] == [], s["false_alarms"]
+
+
+@pytest.mark.px4_criteria
+def test_offboard_attitude_mode_and_failsafe_on_loss_without_false_alarm(flights):
+    """`--mode attitude`: PX4 enters OFFBOARD on the companion's request and flies its attitude
+    setpoints; frozen, the companion is replaced by PX4's failsafe (reported); no declaration
+    boot to landing (in attitude offboard ATTITUDE_TARGET keeps streaming: only the mode,
+    from CURRENT_MODE, shows the handback)."""
+    d = flown(flights, "offboard_attitude")
+    s, t = d["score"], d["truth"]
+    o = s["offboard"]
+    assert o["asked_for_offboard"] and "offboard_ms" in t, o
+    assert o["last_setpoint_to_exit_s"] is not None, o
+    assert 0 < o["last_setpoint_to_exit_s"] <= OFFBOARD_EXIT_MAX_S, o
+    assert o["failsafe_mode"] != "OFFBOARD" and o["reported_exit"], o
+    assert s["landed"], "the aircraft must come back and land"
     assert s["false_alarms"] == [], s["false_alarms"]
 
 
