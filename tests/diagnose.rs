@@ -34,6 +34,7 @@ fn spec(fault: Option<Fault>, duration_s: f64, seed: u64) -> FlightSpec {
         sensor_latency_s: 0.0,
         turbulence_w20_m_s: 0.0,
         turbulence_modulation: 0.0,
+        servo_deadband_rad: 0.0,
         adaptive_floor: false,
         calibration_s: 0.0,
     }

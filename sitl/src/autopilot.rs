@@ -56,6 +56,10 @@ pub struct Scenario {
     /// Dryden turbulence ([`crate::turbulence`]): wind at 6 m, W20 (m/s; 0 = none, 7.7 light).
     #[serde(default)]
     pub turbulence_wind_6m_m_s: f64,
+    /// Every servo's command deadband, full width (rad, in [0, 0.05]; default 0 = none;
+    /// `Simulator::set_deadband`).
+    #[serde(default)]
+    pub servo_deadband_rad: f64,
     /// Faults, each with its onset (s of simulation time).
     #[serde(default, rename = "fault")]
     pub faults: Vec<FaultSpec>,
@@ -86,6 +90,7 @@ impl Default for Scenario {
             attitude_estimate: true,
             plant_perturbation: default_perturbation(),
             turbulence_wind_6m_m_s: 0.0,
+            servo_deadband_rad: 0.0,
             faults: Vec::new(),
         }
     }
@@ -146,6 +151,12 @@ impl Scenario {
         if !(w20.is_finite() && (0.0..=60.0).contains(&w20)) {
             return Err(format!(
                 "turbulence_wind_6m_m_s must be in [0, 60] m/s, got {w20}"
+            ));
+        }
+        let db = s.servo_deadband_rad;
+        if !(db.is_finite() && (0.0..=0.05).contains(&db)) {
+            return Err(format!(
+                "servo_deadband_rad must be in [0, 0.05] rad, got {db}"
             ));
         }
         let limits: Vec<f64> = af.surfaces.iter().map(|x| x.limit_rad).collect();
@@ -275,6 +286,9 @@ impl Autopilot {
         // the nominal airframe only if that guarantee were ever broken.
         let mut sim = Simulator::perturbed(&af, &cfg, opts.scenario.plant_perturbation, opts.seed)
             .unwrap_or_else(|_| Simulator::new(&af, &cfg));
+        if opts.scenario.servo_deadband_rad > 0.0 {
+            sim.set_deadband(&SurfaceVec::from_element(opts.scenario.servo_deadband_rad));
+        }
         for f in &opts.scenario.faults {
             // Validated by Scenario::from_toml.
             let _ = sim.inject(*f);
@@ -438,5 +452,30 @@ impl Autopilot {
         );
         self.cmd = a.u_rad;
         self.unattained = a.unattained_rad_s2;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn scenario_keys_are_validated_with_their_ranges() {
+        let af = Airframe::cao2019();
+        let s = Scenario::from_toml("servo_deadband_rad = 0.004\n", &af).expect("valid");
+        assert_eq!(s.servo_deadband_rad, 0.004);
+        assert_eq!(
+            s.plant_perturbation, 0.1,
+            "the default plant is not the model"
+        );
+        for (text, key) in [
+            ("servo_deadband_rad = 0.2\n", "servo_deadband_rad"),
+            ("servo_deadband_rad = -0.001\n", "servo_deadband_rad"),
+            ("plant_perturbation = 0.6\n", "plant_perturbation"),
+            ("turbulence_wind_6m_m_s = 100.0\n", "turbulence_wind_6m_m_s"),
+        ] {
+            let e = Scenario::from_toml(text, &af).expect_err(text);
+            assert!(e.contains(key), "{text}: {e}");
+        }
     }
 }

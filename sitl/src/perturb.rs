@@ -16,7 +16,8 @@
 //!   `m · IXZ_OFFSET · √(Ixx Izz) · u` (the product of inertia is poorly known);
 //! - servos: lag and rate limit each by its own factor, a dead time `m · MAX_EXTRA_DELAY_S ·
 //!   (u+1)/2` added, and a backlash of width `m · MAX_BACKLASH_RAD · (u+1)/2` after the
-//!   servo (a command deadband is not modelled).
+//!   servo (a command deadband is a separate choice, not drawn here:
+//!   `Simulator::set_deadband`, a suite's `servo_deadband_rad`).
 //!
 //! The perturbed airframe is re-validated. For a valid airframe and m < 0.9 every factor is
 //! positive and Ixz is clamped to `Ixz² ≤ Ixx Izz / 2`, so the draw is valid

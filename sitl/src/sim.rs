@@ -1,7 +1,8 @@
 //! The simulated vehicle: plant + actuators + faults + disturbance + gyro.
 //!
 //! One [`Simulator::step`] of `dt_s` (s): surface commands (rad) → command-side faults →
-//! actuators → position-side faults → effective deflections; the plant (eq. 3) is integrated
+//! the servos' command deadband (if set) → actuators → backlash (if set) → position-side
+//! faults → effective deflections; the plant (eq. 3) is integrated
 //! by RK4 with the deflections, the additive fault `E f` and the disturbance `r` held at
 //! their values over the step (faults evaluated at mid-step, the disturbance at the step's
 //! start); the attitude (body → NED quaternion) is propagated with the mean of the start
@@ -127,6 +128,9 @@ pub struct Simulator {
     imu: Imu,
     ahrs: Option<Ahrs>,
     backlash: Backlash,
+    /// The servos' command deadband: the same hysteresis as backlash, on the command before
+    /// the servo (a servo ignores a command change inside its deadband).
+    deadband: Backlash,
     /// The gust generator, the modulation depth and phase (rad).
     turbulence: Option<(Dryden, f64, f64)>,
     limits_rad: SurfaceVec,
@@ -162,6 +166,7 @@ impl Simulator {
             rng: StdRng::seed_from_u64(cfg.seed ^ 0x6779_726f_6e6f_6973),
             imu: Imu::new(&cfg.imu, cfg.seed),
             backlash: Backlash::new(SurfaceVec::zeros()),
+            deadband: Backlash::new(SurfaceVec::zeros()),
             turbulence: cfg.turbulence.map(|t| {
                 // φ from the seed; the gust stream has its own seed.
                 let phase = (cfg.seed % 6283) as f64 * 1e-3;
@@ -222,6 +227,14 @@ impl Simulator {
         self.backlash.reset(self.actuators.positions());
     }
 
+    /// Give the servos a command deadband (full width, rad per surface; 0 = none): a servo
+    /// holds its command until the new one leaves ±width/2 of it. Surface faults on the
+    /// command act before it.
+    pub fn set_deadband(&mut self, width_rad: &SurfaceVec) {
+        self.deadband = Backlash::new(*width_rad);
+        self.deadband.reset(self.actuators.positions());
+    }
+
     /// The attitude estimator, when on.
     pub fn ahrs(&self) -> Option<&Ahrs> {
         self.ahrs.as_ref()
@@ -268,6 +281,9 @@ impl Simulator {
         if !self.faults.is_empty() {
             self.faults
                 .apply_to_commands(t0, &mut cmd, &self.limits_rad);
+        }
+        if self.deadband.any() {
+            cmd = self.deadband.step(&cmd);
         }
         let mut pos = self.actuators.step(&cmd, dt_s);
         if self.backlash.any() {
@@ -462,6 +478,32 @@ mod tests {
         // ±0.01 rad commands inside a 0.03 rad play: the surface never moves, no roll at all.
         let (p_play, _) = still_flight(&calm, Some(0.03));
         assert!(p_play < 1e-9 && p_calm > 1e-4, "{p_play} vs {p_calm}");
+    }
+
+    /// A command deadband holds the command until it leaves ±width/2: a small command is
+    /// swallowed, a large one arrives short by width/2 and the surface then follows.
+    #[test]
+    fn a_deadband_swallows_small_commands_and_trims_large_ones() {
+        let af = Airframe::cao2019();
+        let cfg = SimConfig {
+            actuators: ActuatorModel::Ideal,
+            ..SimConfig::default()
+        };
+        let mut s = Simulator::new(&af, &cfg);
+        s.set_deadband(&SurfaceVec::from_element(0.02));
+        let mut cmd = SurfaceVec::zeros();
+        cmd[1] = 0.008;
+        s.step(&cmd, 1e-3);
+        assert_eq!(s.actuators().positions()[1], 0.0, "inside the band");
+        cmd[1] = 0.05;
+        s.step(&cmd, 1e-3);
+        assert!((s.actuators().positions()[1] - 0.04).abs() < 1e-12);
+        cmd[1] = 0.045;
+        s.step(&cmd, 1e-3);
+        assert!(
+            (s.actuators().positions()[1] - 0.04).abs() < 1e-12,
+            "a step back inside"
+        );
     }
 
     #[test]

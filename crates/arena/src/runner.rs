@@ -101,6 +101,7 @@ pub(crate) fn spec_of(s: &Scenario, suite: &Suite) -> FlightSpec {
         sensor_latency_s: s.sensor_latency_s,
         turbulence_w20_m_s: s.turbulence_w20_m_s,
         turbulence_modulation: s.turbulence_modulation,
+        servo_deadband_rad: s.servo_deadband_rad,
         adaptive_floor: suite.floor == Floor::Adaptive,
         calibration_s: suite.calibration_s,
     }

@@ -121,6 +121,11 @@ fn simulator(af: &Airframe, spec: &FlightSpec) -> Result<Simulator, FlightError>
         ..SimConfig::default()
     };
     let mut sim = Simulator::perturbed(af, &sim_cfg, spec.plant_perturbation, spec.seed)?;
+    if spec.servo_deadband_rad > 0.0 {
+        sim.set_deadband(&mavftc_sitl::SurfaceVec::from_element(
+            spec.servo_deadband_rad,
+        ));
+    }
     if let Some(f) = spec.fault {
         sim.inject(f)?;
     }

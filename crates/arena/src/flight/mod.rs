@@ -120,6 +120,8 @@ pub struct FlightSpec {
     pub turbulence_w20_m_s: f64,
     /// Depth of the turbulence intensity's slow variation (0 = stationary).
     pub turbulence_modulation: f64,
+    /// Every plant servo's command deadband, full width (rad; 0 = none).
+    pub servo_deadband_rad: f64,
     /// The companion's adaptive floor (`diagnosis.noise_adapt` and the servo-lag allowance).
     pub adaptive_floor: bool,
     /// The diagnoser calibrates (output discarded, no alarm recorded) until this time (s).
@@ -145,6 +147,7 @@ impl FlightSpec {
             sensor_latency_s: 0.0,
             turbulence_w20_m_s: 0.0,
             turbulence_modulation: 0.0,
+            servo_deadband_rad: 0.0,
             adaptive_floor: false,
             calibration_s: 0.0,
         }

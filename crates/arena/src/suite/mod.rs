@@ -21,7 +21,8 @@
 //! "independent"`: the model is the airframe itself and the *plant* is the airframe
 //! perturbed derivative by derivative at level m (`mavftc_sitl::perturb`: every aerodynamic
 //! and control derivative, unequal inertia errors with Ixz, servo lag, rate limit, dead time
-//! and backlash), so B's columns change direction and the servo model is wrong.
+//! and backlash), so B's columns change direction and the servo model is wrong. A command
+//! deadband (`servo_deadband_rad`, full width, every plant servo) is a separate key.
 
 use crate::flight::Manoeuvre;
 use mavftc_core::model::Mismatch;
@@ -116,6 +117,10 @@ pub struct Suite {
     /// (period 600 s; `mavftc_sitl::sim::SimConfig::turbulence_modulation`), default 0.
     #[serde(default)]
     pub turbulence_modulation: f64,
+    /// Every plant servo's command deadband, full width (rad; default 0 = none): the servo
+    /// holds its command until a new one leaves ±width/2 of it (`Simulator::set_deadband`).
+    #[serde(default)]
+    pub servo_deadband_rad: f64,
     /// Sensor latency range [lo, hi] (s): each run draws its latency uniformly (default 0).
     #[serde(default)]
     pub sensor_latency_s: Option<[f64; 2]>,
@@ -215,6 +220,8 @@ pub struct Scenario {
     /// Dryden W20 (m/s; 0 = none) and its modulation depth in this run.
     pub turbulence_w20_m_s: f64,
     pub turbulence_modulation: f64,
+    /// The plant servos' command deadband (rad, full width).
+    pub servo_deadband_rad: f64,
     pub seed: u64,
 }
 
@@ -401,6 +408,7 @@ impl Suite {
             sensor_latency_s,
             turbulence_w20_m_s,
             turbulence_modulation: self.turbulence_modulation,
+            servo_deadband_rad: self.servo_deadband_rad,
             seed: seed.wrapping_mul(1000).wrapping_add(index as u64),
         }
     }

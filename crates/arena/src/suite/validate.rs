@@ -148,6 +148,12 @@ impl Suite {
                 format!("must be in [0, 0.9], got {}", self.turbulence_modulation),
             ));
         }
+        if !(0.0..=0.05).contains(&self.servo_deadband_rad) {
+            return Err(bad(
+                "servo_deadband_rad",
+                format!("must be in [0, 0.05] rad, got {}", self.servo_deadband_rad),
+            ));
+        }
         let max_s = (crate::flight::sensor_path::CAPACITY - 1) as f64 * self.dt_s;
         if let Some([lo, hi]) = self.sensor_latency_s {
             if !(lo.is_finite() && lo >= 0.0 && hi >= lo && hi <= max_s) {

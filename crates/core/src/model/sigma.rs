@@ -141,7 +141,8 @@ rate_limit_rad_s = 6.0
 lag_s = 0.05
 servo = { channel = 4, min_us = 1000.0, trim_us = 1500.0, max_us = 2000.0, max_deflection_rad = 0.3, reversed = false }
 "#;
-        Airframe::from_toml_str(text, std::path::Path::new("sigma-test.toml")).expect("test airframe")
+        Airframe::from_toml_str(text, std::path::Path::new("sigma-test.toml"))
+            .expect("test airframe")
     }
 
     #[test]
@@ -173,12 +174,16 @@ servo = { channel = 4, min_us = 1000.0, trim_us = 1500.0, max_us = 2000.0, max_d
             density_kg_m3: 1.225,
             specific_force_m_s2: Some(Vec3::new(0.0, 0.0, -9.80665)),
         };
-        assert!((m.scheduled(&c(20.0)).uncertainty_band(&y, &u) - m.uncertainty_band(&y, &u))
-            .norm()
-            < 1e-12);
+        assert!(
+            (m.scheduled(&c(20.0)).uncertainty_band(&y, &u) - m.uncertainty_band(&y, &u)).norm()
+                < 1e-12
+        );
         // At twice V0: damping ×2, control and constant ×4.
         let b2 = m.scheduled(&c(40.0)).uncertainty_band(&y, &u);
-        assert!((b2[2] - (0.1 * 2.0 + 7.5 * 0.1 * 4.0 + 0.03 * 4.0)).abs() < 1e-12, "{b2}");
+        assert!(
+            (b2[2] - (0.1 * 2.0 + 7.5 * 0.1 * 4.0 + 0.03 * 4.0)).abs() < 1e-12,
+            "{b2}"
+        );
         // Scheduling starts from the reference each time: it does not compound.
         let back = m.scheduled(&c(40.0)).scheduled(&c(20.0));
         assert!((back.uncertainty_band(&y, &u) - m.uncertainty_band(&y, &u)).norm() < 1e-12);

@@ -364,6 +364,10 @@ mod tests {
                 custom_mode: 0x0204_0000,
             },
         );
-        assert_eq!(f.phase_in(ap).mode, None, "the latest mode came from another sender");
+        assert_eq!(
+            f.phase_in(ap).mode,
+            None,
+            "the latest mode came from another sender"
+        );
     }
 }

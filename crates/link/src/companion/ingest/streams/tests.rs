@@ -80,7 +80,10 @@ fn arduplane_at_50_hz_settles_at_40_hz() {
     assert_eq!(o.severity, 4);
     assert!(o.detail.is_empty());
     let c = s.counts();
-    assert_eq!((c.granted, c.given_up), ((FAST.len() + SLOW.len()) as u64, 0));
+    assert_eq!(
+        (c.granted, c.given_up),
+        ((FAST.len() + SLOW.len()) as u64, 0)
+    );
     assert_eq!((c.fast_interval_us, c.slow_interval_us), (25_000, 100_000));
     assert_eq!(c.too_fast_texts, 4);
 }
