@@ -523,8 +523,12 @@ mod tests {
             .filter(|s| s.kind.is_none())
             .collect();
         assert!(nominal.iter().all(|s| s.duration_s >= 3600.0));
-        let hours = nominal.iter().map(|s| s.duration_s).sum::<f64>() / 3600.0;
-        assert!(hours >= 100.0, "{hours} h");
+        // The false-alarm exposure starts after the calibration window (metrics: from
+        // max(arm_s, calibration_s)); ≥ 100 h of it.
+        let arm_s = mavftc_core::diagnose::DiagnosisParams::default().arm_s;
+        let armed_s = |s: &Scenario| s.duration_s - e.calibration_s.max(arm_s);
+        let hours = nominal.iter().map(armed_s).sum::<f64>() / 3600.0;
+        assert!(hours >= 100.0, "{hours} armed h");
         assert_eq!(e.mismatch_kind, MismatchKind::Independent);
         assert!(e.scenarios().iter().all(|s| s.plant_perturbation == 0.2));
     }

@@ -109,40 +109,13 @@ impl ControlModel {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::airframe::normalised::tests::NORMALISED_TOML;
     use crate::model::FlightCondition;
 
+    /// The normalised schema's airframe: sigmas on the damping, constant and specific-force
+    /// terms and the aileron's column (`[2, 0.1, 0.5]`), none on the elevator.
     fn identified() -> Airframe {
-        let text = r#"
-name = "sigma test"
-[normalised]
-reference_airspeed_m_s = 20.0
-reference_density_kg_m3 = 1.225
-rate_damping_per_s = [[-8.0, 0.0, 0.0], [0.0, -4.0, 0.0], [0.0, 0.0, -1.0]]
-constant_rad_s2 = [0.0, 0.5, 0.0]
-specific_force_rad_s2_per_m_s2 = [[0.0, 0.0], [0.0, 0.0], [0.0, 0.0]]
-[normalised.sigma]
-rate_damping_per_s = [[0.5, 0.0, 0.0], [0.0, 0.25, 0.0], [0.0, 0.0, 0.1]]
-constant_rad_s2 = [0.01, 0.02, 0.03]
-specific_force_rad_s2_per_m_s2 = [[0.0, 0.001], [0.0, 0.0], [0.0, 0.0]]
-[[surface]]
-name = "aileron"
-accel_rad_s2_per_rad = [100.0, 0.0, 5.0]
-sigma_accel_rad_s2_per_rad = [2.0, 0.0, 1.0]
-limit_rad = 0.3
-rate_limit_rad_s = 6.0
-lag_s = 0.05
-servo = { channel = 1, min_us = 1000.0, trim_us = 1500.0, max_us = 2000.0, max_deflection_rad = 0.3, reversed = false }
-[[surface]]
-name = "rudder"
-accel_rad_s2_per_rad = [0.0, 0.0, 20.0]
-sigma_accel_rad_s2_per_rad = [0.0, 0.0, 7.5]
-limit_rad = 0.3
-rate_limit_rad_s = 6.0
-lag_s = 0.05
-servo = { channel = 4, min_us = 1000.0, trim_us = 1500.0, max_us = 2000.0, max_deflection_rad = 0.3, reversed = false }
-"#;
-        Airframe::from_toml_str(text, std::path::Path::new("sigma-test.toml"))
-            .expect("test airframe")
+        Airframe::from_toml_str(NORMALISED_TOML, std::path::Path::new("n.toml")).expect("schema")
     }
 
     #[test]
@@ -153,40 +126,37 @@ servo = { channel = 4, min_us = 1000.0, trim_us = 1500.0, max_us = 2000.0, max_d
         u[0] = -0.1;
         u[1] = 0.2;
         let band = m.uncertainty_band(&y, &u);
-        // Roll: 0.5·0.4 + 2·0.1 + 0.01 + 0.001·9.80665 (σK on a_z at level flight).
+        // σD = [[0.1, 0, 0.1], [0, 0.2, 0], [0.1, 0, 0.1]], σc = 0.01, σK on a_z = 9.80665 at
+        // level flight ([[0, 0.001], [0, 0.001], [0.001, 0]]: a_y = 0 there).
+        let g = 9.80665;
         let want = Vec3::new(
-            0.5 * 0.4 + 2.0 * 0.1 + 0.01 + 0.001 * 9.80665,
-            0.25 * 0.2 + 0.02,
-            0.1 * 0.1 + 1.0 * 0.1 + 7.5 * 0.2 + 0.03,
+            0.1 * 0.4 + 0.1 * 0.1 + 2.0 * 0.1 + 0.01 + 0.001 * g,
+            0.2 * 0.2 + 0.1 * 0.1 + 0.01 + 0.001 * g,
+            0.1 * 0.4 + 0.1 * 0.1 + 0.5 * 0.1 + 0.01,
         );
         assert!((band - want).norm() < 1e-12, "{band} vs {want}");
     }
 
     #[test]
     fn the_band_is_scheduled_with_its_terms_and_absent_without_sigma() {
-        let af = identified();
-        let m = ControlModel::from_airframe(&af);
-        let y = Vec3::new(1.0, 1.0, 1.0);
+        let m = ControlModel::from_airframe(&identified());
+        let y = Vec3::new(1.0, 0.0, 0.0);
         let mut u = SurfaceVec::zeros();
-        u[1] = 0.1;
+        u[0] = 0.1;
         let c = |v: f64| FlightCondition {
             airspeed_m_s: v,
             density_kg_m3: 1.225,
             specific_force_m_s2: Some(Vec3::new(0.0, 0.0, -9.80665)),
         };
-        assert!(
-            (m.scheduled(&c(20.0)).uncertainty_band(&y, &u) - m.uncertainty_band(&y, &u)).norm()
-                < 1e-12
-        );
-        // At twice V0: damping ×2, control and constant ×4.
-        let b2 = m.scheduled(&c(40.0)).uncertainty_band(&y, &u);
-        assert!(
-            (b2[2] - (0.1 * 2.0 + 7.5 * 0.1 * 4.0 + 0.03 * 4.0)).abs() < 1e-12,
-            "{b2}"
-        );
+        let at_ref = m.scheduled(&c(25.0)).uncertainty_band(&y, &u);
+        assert!((at_ref - m.uncertainty_band(&y, &u)).norm() < 1e-12);
+        // At twice V0: damping ×2, control and constant ×4; the specific-force band as is.
+        let b2 = m.scheduled(&c(50.0)).uncertainty_band(&y, &u);
+        let yaw = 0.1 * 2.0 + 0.5 * 0.1 * 4.0 + 0.01 * 4.0;
+        assert!((b2[2] - yaw).abs() < 1e-12, "{b2}");
         // Scheduling starts from the reference each time: it does not compound.
-        let back = m.scheduled(&c(40.0)).scheduled(&c(20.0));
-        assert!((back.uncertainty_band(&y, &u) - m.uncertainty_band(&y, &u)).norm() < 1e-12);
+        let back = m.scheduled(&c(50.0)).scheduled(&c(25.0));
+        assert!((back.uncertainty_band(&y, &u) - at_ref).norm() < 1e-12);
         let plain = ControlModel::from_airframe(&Airframe::cao2019());
         assert_eq!(plain.uncertainty_band(&y, &u), Vec3::zeros());
         assert!(plain.term_sigma().is_none());
