@@ -229,7 +229,8 @@ impl Simulator {
 
     /// Give the servos a command deadband (full width, rad per surface; 0 = none): a servo
     /// holds its command until the new one leaves ±width/2 of it. Surface faults on the
-    /// command act before it.
+    /// command act before it (a command-side hard-over lands width/2 short of the limit, as
+    /// on a real servo).
     pub fn set_deadband(&mut self, width_rad: &SurfaceVec) {
         self.deadband = Backlash::new(*width_rad);
         self.deadband.reset(self.actuators.positions());

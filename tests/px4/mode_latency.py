@@ -15,21 +15,19 @@ switch was not seen through CURRENT_MODE within 3 s.
 
 from __future__ import annotations
 
-import struct
 import sys
 import time
 
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mav
 
-CURRENT_MODE = 436  # not in this pymavlink's common.xml: read from the raw payload
+CURRENT_MODE = 436
 SWITCHES = [("AUTO.LOITER", 4, 3), ("POSCTL", 3, 0), ("AUTO.LOITER", 4, 3), ("ALTCTL", 2, 0)]
 
 
 def custom_mode_of(msg) -> int | None:
-    if msg.get_msgId() == CURRENT_MODE or msg.get_type() == "CURRENT_MODE":
-        return struct.unpack("<I", bytes(msg.get_msgbuf()[10:14]).ljust(4, b"\0"))[0]
-    return None
+    """`custom_mode` of a CURRENT_MODE (pymavlink's `all` dialect, mavutil's default)."""
+    return msg.custom_mode if msg.get_type() == "CURRENT_MODE" else None
 
 
 def main() -> int:

@@ -79,14 +79,16 @@ def offboard(d: Path, truth: dict) -> dict:
     }
 
 
-CURRENT_MODE_ID = 436  # not in the pinned pymavlink's common.xml: read from the raw payload
+def current_mode_of(x) -> int | None:
+    """`custom_mode` of a CURRENT_MODE (decoded by pymavlink's `all` dialect, mavutil's
+    default; None for any other message)."""
+    return x.custom_mode if x.get_type() == "CURRENT_MODE" else None
 
 
 def mode_changes(tlog: Path) -> dict:
     """The `mode_changes` figures (see the module doc)."""
     import os
     import statistics
-    import struct
 
     os.environ.setdefault("MAVLINK20", "1")
     from pymavlink import mavutil
@@ -104,9 +106,8 @@ def mode_changes(tlog: Path) -> dict:
             continue
         if kind == "HEARTBEAT" and x.get_srcComponent() == 1 and x.autopilot == 12:
             mode = x.custom_mode
-        elif kind == "CURRENT_MODE" or x.get_msgId() == CURRENT_MODE_ID:
-            payload = bytes(x.get_msgbuf()[10:14]).ljust(4, b"\0")  # MAVLink 2 trims zeros
-            mode, kind = struct.unpack("<I", payload)[0], "CURRENT_MODE"
+        elif (cm := current_mode_of(x)) is not None:
+            mode = cm
         else:
             continue
         if last[kind] is not None and last[kind] != mode:

@@ -27,7 +27,8 @@
 //! first-order lag of `servo_lag_uncertainty_s` (non-zero only while the command moves),
 //! and by `model_sigma_k` × the 1-σ band of the airframe's identified uncertainties
 //! (`crate::model::sigma`; zero for an airframe without them). While f̂ is out of the set
-//! without these allowances they can only shrink (a reaction to a fault does not widen them).
+//! without these allowances they do not grow (the lag part only shrinks, the band is capped at
+//! its value when f̂ left the set): a reaction to a fault does not widen them.
 //!
 //! The second, shorter debounce is for excursions far above the threshold (a hard-over, a
 //! large stuck angle): the hold time exists to ride out noise and transients that cross the

@@ -48,8 +48,9 @@
 //! airframe's identified 1-σ uncertainties give a band on the prediction at the present rates
 //! and deflections (`ModelTerms::uncertainty`, `crate::model::sigma`; zero for an airframe
 //! without them), of which `model_sigma_k` are allowed. While f̂ is out of the set without the
-//! allowance, the allowance can only shrink, so a command that reacts to a fault (the
-//! autopilot's loop, the FTC's compensation) never raises the floor the fault is judged by.
+//! allowance, the lag part can only shrink and the band's part is capped at its value when f̂
+//! left the set, so a command that reacts to a fault (the autopilot's loop, the FTC's
+//! compensation) never raises the floor the fault is judged by.
 //!
 //! A second, independent test uses seed 000's ball: ‖e_m‖ > ball_factor · κσ + ball_noise
 //! (the noise term because κσ bounds the disturbance's share of e_m, not the gyro noise).
@@ -212,10 +213,13 @@ pub struct ResidualDetector {
     servo_lag_s: f64,
     /// The control term through that further lag (rad/s²); None after a reset.
     control_slow: Option<Vec3>,
-    /// The allowance in force (rad/s² per axis): servo lag plus the identified uncertainty.
+    /// The servo-lag allowance in force (rad/s² per axis).
     servo_allow: Vec3,
     /// `model_sigma_k`: how many 1-σ of the identified uncertainty the floor allows.
     sigma_k: f64,
+    /// The identified-uncertainty allowance when f̂ last left the set (its cap while out);
+    /// None while inside, and after a reset.
+    band_cap: Option<Vec3>,
     rho_a: f64,
     rho_g: f64,
     rho_b: f64,
@@ -251,6 +255,7 @@ impl ResidualDetector {
             control_slow: None,
             servo_allow: Vec3::zeros(),
             sigma_k: p.model_sigma_k,
+            band_cap: None,
             noise_ms: Vec3::zeros(),
             noise_w: 0.0,
             floor_axis: Vec3::repeat(floor),
@@ -278,6 +283,7 @@ impl ResidualDetector {
     pub fn reset(&mut self) {
         self.control_slow = None;
         self.servo_allow = Vec3::zeros();
+        self.band_cap = None;
         self.above_s = 0.0;
         self.strong_s = 0.0;
         self.below_s = 0.0;
@@ -346,13 +352,15 @@ impl ResidualDetector {
 
     /// The allowance per axis (rad/s²): how far B u has moved from its further-lagged copy,
     /// plus `sigma_k` × the identified 1-σ band. While f̂ is out of the set without the
-    /// allowance (`out`), it may
+    /// allowance (`out`), the lag part may
     /// only shrink: a command that moves with or after f̂ (the autopilot's or the FTC's
     /// reaction to a fault) must not widen the floor the fault is judged by; a command step
     /// that came first (a mode change) carries its allowance through the transient it causes.
+    /// The band's part is capped, while out, at its value when f̂ left the set (a reaction
+    /// does not widen it; a dip of the rates or deflections does not ratchet it down).
     fn servo_allowance(&mut self, terms: &ModelTerms, out: bool, dt_s: f64) -> Vec3 {
         let slow = self.control_slow.get_or_insert(terms.control);
-        let fresh = (terms.control - *slow).abs() + terms.uncertainty * self.sigma_k;
+        let fresh = (terms.control - *slow).abs();
         if self.servo_lag_s > 0.0 && dt_s > 0.0 {
             *slow += (terms.control - *slow) * (1.0 - (-dt_s / self.servo_lag_s).exp());
         } else {
@@ -363,7 +371,18 @@ impl ResidualDetector {
         } else {
             fresh
         };
-        self.servo_allow
+        // The band's part: while out, at most what it was when f̂ left the set (from the
+        // first sample, also right after a reset; it recovers up to that value).
+        let band = terms.uncertainty * self.sigma_k;
+        let band = match (out, self.band_cap) {
+            (true, Some(cap)) => band.inf(&cap),
+            (true, None) => *self.band_cap.insert(band),
+            (false, _) => {
+                self.band_cap = None;
+                band
+            }
+        };
+        self.servo_allow + band
     }
 
     /// One step: `f` = low-passed f̂, `terms` = the low-passed model terms (damping part
@@ -609,9 +628,8 @@ mod tests {
         // A yaw error of 1.2 rad/s²: beyond σ + margin, inside 3 × the 0.5 band.
         let f = Vec3::new(0.0, 0.0, 1.2);
         assert!(1.2 > p.sigma_rad_s2 + p.margin_rad_s2);
+        // In force from the first step, also when f̂ is already out then (right after a reset).
         let mut d = ResidualDetector::new(&p, f64::INFINITY);
-        // The band is in force from the first step inside the set (nominal flight before).
-        d.step(&Vec3::zeros(), &quiet, &Vec3::zeros(), 0.01);
         for _ in 0..100 {
             assert!(!d.step(&f, &quiet, &Vec3::zeros(), 0.01).above);
         }
@@ -632,6 +650,31 @@ mod tests {
             ..ModelTerms::default()
         };
         assert!((0..100).all(|_| d.step(&big, &reacting, &Vec3::zeros(), 0.01).above));
+        // A dip of the band while out does not ratchet the cap down: back at its value when
+        // f̂ left the set, the band covers an error it covered then.
+        let mut d = ResidualDetector::new(&p, f64::INFINITY);
+        let out = Vec3::new(0.0, 0.0, 1.6);
+        let wide = ModelTerms {
+            uncertainty: Vec3::new(0.0, 0.0, 0.6),
+            ..ModelTerms::default()
+        };
+        let narrow = ModelTerms {
+            uncertainty: Vec3::new(0.0, 0.0, 0.05),
+            ..ModelTerms::default()
+        };
+        d.step(&Vec3::zeros(), &wide, &Vec3::zeros(), 0.01);
+        assert!(!d.step(&out, &wide, &Vec3::zeros(), 0.01).above);
+        assert!(
+            d.step(&out, &narrow, &Vec3::zeros(), 0.01).above,
+            "the band dipped"
+        );
+        let r = d.step(&out, &wide, &Vec3::zeros(), 0.01);
+        assert!(!r.above, "{r:?}");
+        d.reset();
+        assert!(
+            !d.step(&out, &wide, &Vec3::zeros(), 0.01).above,
+            "after a reset"
+        );
     }
 
     #[test]

@@ -193,7 +193,6 @@ impl ControlModel {
             k,
         );
         reference.q_aero = c0;
-        reference.sigma = model.sigma;
         Self {
             reference: Some(reference),
             ..model

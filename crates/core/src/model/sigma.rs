@@ -97,7 +97,9 @@ impl ControlModel {
     /// The 1-σ band of this model's prediction at `y` (rad/s), `u` (rad): [`TermSigma::band`],
     /// zero for a model without uncertainties.
     pub fn uncertainty_band(&self, y: &Vec3, u: &SurfaceVec) -> Vec3 {
-        self.sigma.map_or_else(Vec3::zeros, |s| s.band(y, u))
+        self.sigma
+            .as_ref()
+            .map_or_else(Vec3::zeros, |s| s.band(y, u))
     }
 
     /// The uncertainties of this model's terms at its condition, if it has any.

@@ -13,14 +13,15 @@
 //! - `companion.engage`: once setpoints have gone out for `companion.engage_delay_s` (sample
 //!   time) with the flight-phase gate open (armed, in flight, settled: never on the ground),
 //!   ask for OFFBOARD (mavftc SITL custom mode 1, PX4 main mode 6; never ArduPilot or
-//!   an unknown autopilot). Once the autopilot has been seen in OFFBOARD, a later HEARTBEAT
-//!   in another mode (its offboard-loss failsafe, a pilot's switch) is reported once per
-//!   departure ([`Sent::left_offboard`]); setpoints keep going out, the request is not
+//!   an unknown autopilot). Once the autopilot has been seen in OFFBOARD, a later mode
+//!   (HEARTBEAT or CURRENT_MODE `custom_mode`: its offboard-loss failsafe, a pilot's switch;
+//!   a real change however short, CURRENT_MODE carries ones HEARTBEAT may skip) is reported
+//!   once per departure ([`Sent::left_offboard`]); setpoints keep going out, the request is not
 //!   repeated (taking control back is the pilot's or the ground station's decision).
 //! - Following: whether the autopilot flies the companion's setpoints ([`Output::following`]).
-//!   Beside PX4 only while it is in OFFBOARD (HEARTBEAT main mode 6), or within
-//!   [`REQUEST_FOLLOW_S`] of the companion's OFFBOARD request (the HEARTBEAT that shows the
-//!   switch comes up to a period late); every other autopilot: always (unchanged behaviour).
+//!   Beside PX4 only while it is in OFFBOARD (main mode 6 of the latest HEARTBEAT or
+//!   CURRENT_MODE), or within [`REQUEST_FOLLOW_S`] of the companion's OFFBOARD request (a
+//!   HEARTBEAT that shows the switch comes up to a period late); every other autopilot: always (unchanged behaviour).
 //!   While not following, the setpoint in force (the rate-loop observer's input) is the
 //!   autopilot's own rate target, as in `monitor`, and the reference and the law track the
 //!   aircraft (see `reference.rs`, `control_law.rs`), so that OFFBOARD starts without a bump.
@@ -213,7 +214,8 @@ impl Output {
         sent.engaged = true;
     }
 
-    /// Entry into / departure from the requested OFFBOARD mode, as the HEARTBEAT tells.
+    /// Entry into / departure from the requested OFFBOARD mode, as the latest HEARTBEAT or
+    /// CURRENT_MODE tells.
     fn watch_offboard(&mut self, input: &OutputIn, sent: &mut Sent) {
         let (Some(mode), Some((_, _, kind))) = (input.autopilot_mode, input.autopilot) else {
             return;
@@ -236,7 +238,8 @@ impl Output {
 pub const TARGET_FRESH_S: f64 = 0.05;
 
 /// After an OFFBOARD request, the autopilot counts as following for this long (s, sample
-/// time) even before a HEARTBEAT shows the switch (PX4 and ArduPilot send HEARTBEAT at 1 Hz).
+/// time) even before the mode shows the switch (PX4 and ArduPilot send HEARTBEAT at 1 Hz; an
+/// autopilot without CURRENT_MODE shows it only there).
 pub const REQUEST_FOLLOW_S: f64 = 1.5;
 
 /// The OFFBOARD mode of an autopilot: (DO_SET_MODE param 2, the mode number it reports: PX4's

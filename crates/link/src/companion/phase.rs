@@ -304,8 +304,9 @@ impl PhaseGate {
 
 impl PhaseGate {
     /// The companion has just asked the autopilot for a new mode (its OFFBOARD request): the
-    /// judgement is held as for a mode change the HEARTBEAT shows (which comes up to one
-    /// HEARTBEAT period after the switch, the transient already under way). No effect unless
+    /// judgement is held as for a mode change the autopilot shows (which, without
+    /// CURRENT_MODE, comes up to one HEARTBEAT period after the switch, the transient already
+    /// under way). No effect unless
     /// open or settling after a mode change.
     pub fn hold_for_mode_request(&mut self, now_us: u64) {
         if self.mode_settle_s > 0.0

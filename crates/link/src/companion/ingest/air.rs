@@ -357,6 +357,9 @@ mod tests {
         assert_eq!(p.armed.map(|a| a.value), Some(true), "the armed flag stays");
         f.observe(ap, &hb(0x0504_0000));
         assert_eq!(f.phase_in(ap).mode, Some(0x0504_0000));
+        // A later HEARTBEAT with another mode is the newer word.
+        f.observe(ap, &hb(0x0604_0000));
+        assert_eq!(f.phase_in(ap).mode, Some(0x0604_0000));
         // Another sender's CURRENT_MODE is not the autopilot's mode.
         f.observe(
             (2, 1),

@@ -16,7 +16,7 @@
 //! the fast group for its latency, not its rate: PX4 sends it only when its vehicle status is
 //! published (~2 Hz, and at once on a mode change) at any requested interval, so the fast
 //! interval makes a mode change known within one such interval of it, where HEARTBEAT's
-//! 1 Hz (PX4 refuses a faster one) leaves up to 1 s (measured: docs/measurements.md).
+//! 1 Hz (PX4 refuses a faster one) leaves up to 1 s (measured: README, "PX4 v1.16 SITL").
 //!
 //! Contracts:
 //! - the group's *leader* (its first stream not given up) searches the rate; the others wait
