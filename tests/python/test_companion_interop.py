@@ -204,7 +204,7 @@ def test_companion_ftc_messages_decode_with_generated_dialect(autopilot, procs, 
     for r in reqs:
         assert (r.target_system, r.target_component) == (AP_SYS, AP_COMP)
         assert r.param2 > 0
-    assert summary["counters"]["interval_acks_accepted"] == 11, summary["counters"]  # 6 fast + 5 slow streams
+    assert summary["counters"]["interval_acks_accepted"] == 12, summary["counters"]  # 7 fast + 5 slow streams
 
     for name in support.FTC_NAMES:
         assert col.of(name, support.COMPANION_COMP), f"no {name} decoded"
@@ -320,7 +320,7 @@ def test_stock_pymavlink_without_our_dialect(free_port, procs, mavftc_bin, tmp_p
         assert frame[0] == 0xFD and frame[5] == AP_SYS and frame[6] == support.COMPANION_COMP, frame[:10]
         assert int.from_bytes(frame[7:10], "little") == 43000
     # The companion worked the same for a stock peer.
-    assert summary["counters"]["interval_acks_accepted"] == 11  # 6 fast + 5 slow streams
+    assert summary["counters"]["interval_acks_accepted"] == 12  # 7 fast + 5 slow streams
     assert summary["counters"]["gyro_samples"] > 100
 
 

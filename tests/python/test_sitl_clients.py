@@ -190,10 +190,11 @@ def test_pymavlink_gcs_injects_faults_beside_the_companion(mavftc_mod, free_port
     assert procs.stop(sitl) == 0, sitl.tail()
     cs = support.read_json(tmp_path / "companion.json")
     assert cs["autopilot"] == "MavftcSitl sys 1 comp 1", cs["autopilot"]
-    # The SITL streams 6 of the 11 messages asked for (HIGHRES_IMU, ATTITUDE, SERVO_OUTPUT_RAW,
-    # ATTITUDE_TARGET, VFR_HUD, EKF_STATUS_REPORT) and refuses the other 5.
+    # The SITL streams 6 of the 12 messages asked for (HIGHRES_IMU, ATTITUDE, SERVO_OUTPUT_RAW,
+    # ATTITUDE_TARGET, VFR_HUD, EKF_STATUS_REPORT) and refuses the other 6 (CURRENT_MODE among
+    # them).
     assert cs["counters"]["interval_acks_accepted"] == 6, cs["counters"]
-    assert cs["counters"]["interval_acks_refused"] == 5, cs["counters"]
+    assert cs["counters"]["interval_acks_refused"] == 6, cs["counters"]
     assert cs["frames"]["crc_errors"] == 0 and cs["counters"]["rejected_values"] == 0, cs
     # Counted from the SITL's first (1 Hz) HEARTBEAT on.
     assert cs["counters"]["gyro_samples"] > 250, cs["counters"]
