@@ -20,14 +20,10 @@ import time
 
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mav
+from score import current_mode_of  # this folder's scorer: one reading of CURRENT_MODE
 
 CURRENT_MODE = 436
 SWITCHES = [("AUTO.LOITER", 4, 3), ("POSCTL", 3, 0), ("AUTO.LOITER", 4, 3), ("ALTCTL", 2, 0)]
-
-
-def custom_mode_of(msg) -> int | None:
-    """`custom_mode` of a CURRENT_MODE (pymavlink's `all` dialect, mavutil's default)."""
-    return msg.custom_mode if msg.get_type() == "CURRENT_MODE" else None
 
 
 def main() -> int:
@@ -41,7 +37,7 @@ def main() -> int:
     t0, n = time.time(), 0
     while time.time() - t0 < 4:
         x = m.recv_match(blocking=True, timeout=0.2)
-        n += x is not None and custom_mode_of(x) is not None
+        n += x is not None and current_mode_of(x) is not None
     print(f"CURRENT_MODE asked every 4 ms: {n / 4:.1f} Hz received while the mode stays")
     missed = 0
     for name, main_mode, sub in SWITCHES:
@@ -56,7 +52,7 @@ def main() -> int:
             x = m.recv_match(blocking=True, timeout=0.2)
             if x is None:
                 continue
-            if t_cm is None and custom_mode_of(x) == want:
+            if t_cm is None and current_mode_of(x) == want:
                 t_cm = time.time() - t0
             if (t_hb is None and x.get_type() == "HEARTBEAT" and x.get_srcComponent() == 1
                     and x.custom_mode == want):

@@ -19,7 +19,7 @@
 
 use super::ControlModel;
 use crate::{Airframe, Effectiveness, Mat3, SurfaceVec, Vec3};
-use nalgebra::{Matrix3x2, Vector2};
+use nalgebra::Matrix3x2;
 
 /// The 1-σ uncertainties of one model's terms (the units of the terms they belong to).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -71,8 +71,9 @@ impl TermSigma {
         Some(s)
     }
 
+    /// |σK| |a| (rad/s²): the model's `K (a_y, a_z)` with both in absolute value.
     fn specific_force_term(&self, a: &Vec3) -> Vec3 {
-        self.specific_force * Vector2::new(a[1].abs(), a[2].abs())
+        super::schedule::specific_force_term(&self.specific_force, &a.abs())
     }
 
     /// These uncertainties at a condition: damping × `k_damping`, control and constant ×
