@@ -283,3 +283,34 @@ fn loss_of_effectiveness_50_default_allowance() {
     assert_eq!(el, Some(Element::Surface(2)));
     assert_eq!(cl, Some(FaultClass::LossOfEffectiveness));
 }
+
+/// Without an attitude (as beside an autopilot whose estimate integrates the gyro) and at
+/// 40 Hz telemetry, a 0.1 rad/s bias step is found by the rate-step test on its axis within
+/// its width + hold (0.18 s) and a few samples, before any surface is blamed.
+#[test]
+fn gyro_bias_step_without_attitude_at_telemetry_rate() {
+    for axis in [0, 1, 2] {
+        let fault = Fault::Gyro {
+            axis,
+            fault: GyroFault::Bias { bias_rad_s: 0.1 },
+        };
+        let s = FlightSpec {
+            attitude_input: false,
+            telemetry_hz: 40.0,
+            ..spec(Some(fault), 6.0, 7)
+        };
+        let r = fly_default(LoopKind::Rbf, &DiagnosisParams::default(), &s);
+        assert!(
+            r.alarms_s.iter().all(|&t| t >= ONSET_S),
+            "axis {axis}: alarm before onset {:?}",
+            r.alarms_s
+        );
+        let first = r.alarms_s.first().map(|t| t - ONSET_S);
+        eprintln!("gyro bias on axis {axis} without attitude: first alarm after {first:?} s");
+        let first = first.unwrap_or_else(|| panic!("axis {axis}: not detected"));
+        assert!(first <= 0.18 + 4.0 / 40.0, "axis {axis}: {first} s");
+        let d = r.last_detected.expect("a detection");
+        assert_eq!(d.element, Some(Element::Gyro(axis)), "axis {axis}: {d:?}");
+        assert!((d.magnitude - 0.1).abs() < 0.03, "axis {axis}: {d:?}");
+    }
+}

@@ -152,11 +152,11 @@ fn fly(axis: usize, bias: f64, dp: &DiagnosisParams, seed: u64) -> Outcome {
     out
 }
 
-/// The target of issue 11 item 6. Not met yet (measured: p detected after 24 ms but blamed
-/// on a stuck right aileron at +2 s; q and r detected after 20 ms, then the detection clears
-/// before +2 s as the FTC's compensation moves the signature into B u's uncertainty set).
+/// The target of issue 11 item 6: met since the rate-step test (`diagnose::gyro_step`); before
+/// it, p was detected after 24 ms but blamed on a stuck right aileron at +2 s, and q and r were
+/// detected after 20 ms, then the detection cleared before +2 s as the FTC's compensation moved
+/// the signature into B u's uncertainty set.
 #[test]
-#[ignore = "target not met yet: see the doc comment; run with --ignored to print the figures"]
 fn a_gyro_bias_under_an_integrating_attitude_is_isolated_from_the_residual() {
     let names = ["p", "q", "r"];
     for axis in 0..3 {
@@ -197,19 +197,44 @@ fn a_gyro_bias_under_an_integrating_attitude_is_isolated_from_the_residual() {
     }
 }
 
-/// Without the gyro hypotheses the same flights are blamed elsewhere (printed, the contrast).
+/// Without either gyro test (the isolator's gyro hypotheses, the rate-step test) the same
+/// flights are blamed elsewhere (printed, the contrast).
 #[test]
-fn without_the_gyro_hypotheses_the_bias_is_misattributed() {
+fn without_the_gyro_tests_the_bias_is_misattributed() {
+    let p = DiagnosisParams {
+        isolation_gyro: false,
+        gyro_step: false,
+        ..DiagnosisParams::default()
+    };
+    for axis in 0..3 {
+        let o = fly(axis, BIAS_RAD_S, &p, 7);
+        eprintln!(
+            "isolation_gyro and gyro_step off, bias on axis {axis}: alarms {:?}, at +2 s {:?} {:?}",
+            o.alarms_s, o.at_2s.element, o.at_2s.class
+        );
+        assert_ne!(o.at_2s.element, Some(Element::Gyro(axis)));
+    }
+}
+
+/// The rate-step test alone (the isolator's gyro hypotheses off) names the biased axis of the
+/// same flights by +2 s, with b̂ within 20 %.
+#[test]
+fn the_rate_step_test_alone_finds_the_bias() {
     let p = DiagnosisParams {
         isolation_gyro: false,
         ..DiagnosisParams::default()
     };
     for axis in 0..3 {
         let o = fly(axis, BIAS_RAD_S, &p, 7);
+        let d = o.at_2s;
         eprintln!(
-            "isolation_gyro off, bias on axis {axis}: alarms {:?}, at +2 s {:?} {:?}",
-            o.alarms_s, o.at_2s.element, o.at_2s.class
+            "isolation_gyro off, gyro_step on, bias on axis {axis}: alarms {:?}, at +2 s {:?} {:.3}",
+            o.alarms_s, d.element, d.magnitude
         );
-        assert_ne!(o.at_2s.element, Some(Element::Gyro(axis)));
+        assert_eq!(d.element, Some(Element::Gyro(axis)), "axis {axis}: {d:?}");
+        assert!(
+            (d.magnitude - BIAS_RAD_S).abs() <= 0.2 * BIAS_RAD_S,
+            "axis {axis}: {d:?}"
+        );
     }
 }

@@ -10,7 +10,7 @@ Outside the SITL's namespace it re-runs itself under
 `mavftc run --connect tcpout:127.0.0.1:5762 --mode M --summary-json DIR/companion.json`
 (binary: `$MAVFTC_BIN`, else `<repo>/target/release/mavftc`), then the driver on 5760, stops
 the companion with SIGINT when the driver is done, and scores (score.py).
-Outputs in DIR: truth.json, driver.tlog, driver.log, companion.json / .out / .err, sitl/
+Outputs in DIR: truth.json, driver.tlog, driver.log, companion.json / .out / .err / .tlog, sitl/
 (the SITL's files), score.json. Prints the score row; exit 0 when the flight was flown and
 scored (the criteria are judged by the caller: tests/python/test_arduplane.py).
 """
@@ -83,7 +83,7 @@ def outside(a, argv) -> int:
 
 def start_companion(a) -> subprocess.Popen:
     return flight_common.start_companion("tcpout:127.0.0.1:5762", a.out, a.mode, a.airframe, a.sets,
-                                         None)
+                                         ["--tlog", str(a.out / "companion.tlog")])
 
 
 def wait_listening(port: int, wall_s: float = 30.0) -> bool:

@@ -9,7 +9,8 @@ Markers: every test here is `arduplane` (they need root for `unshare --net` and 
 tools: skipped with the reason otherwise); the issue's acceptance criteria are also
 `arduplane_criteria` (`pytest -m "arduplane and not arduplane_criteria"` checks the driver,
 truth and scoring alone). Environment: `MAVFTC_SHARED` (default `<repo>/../shared`),
-`MAVFTC_BIN`, `MAVFTC_ARDUPLANE_SPEEDUP` (default 8), `MAVFTC_ARDUPLANE_AIRFRAME`,
+`MAVFTC_BIN`, `MAVFTC_ARDUPLANE_SPEEDUP` (default 8), `MAVFTC_ARDUPLANE_AIRFRAME` (default
+`airframes/arduplane-plane.identified.toml`; empty: none),
 `MAVFTC_ARDUPLANE_KEEP_BIN` (keep the SITL's DataFlash logs, ~20 MB a flight).
 The figures table (false alarms, detection delay, blame, attitude change, stream rate) is
 printed at the end of the module and written to `arduplane_figures.txt` in the session tmp.
@@ -36,7 +37,10 @@ score = sitl_flights.load_module("arduplane_score", AP_DIR / "score.py")
 SHARED = Path(os.environ.get("MAVFTC_SHARED", support.REPO.parent / "shared"))
 WITH_AP = SHARED / "tools" / "arduplane" / "with-arduplane.sh"
 SPEEDUP = os.environ.get("MAVFTC_ARDUPLANE_SPEEDUP", "8")
-AIRFRAME = os.environ.get("MAVFTC_ARDUPLANE_AIRFRAME")
+# The airframe of this aircraft that `mavftc identify` produced from the shared nominal_calm log
+# (README "ArduPlane"); MAVFTC_ARDUPLANE_AIRFRAME="" flies the companion's built-in default.
+AIRFRAME = os.environ.get("MAVFTC_ARDUPLANE_AIRFRAME",
+                          str(support.REPO / "airframes" / "arduplane-plane.identified.toml"))
 
 # Acceptance criteria (issue 11, "Must show").
 HARDOVER_DELAY_MS = 250

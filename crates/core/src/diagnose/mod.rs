@@ -16,11 +16,13 @@ use crate::{SurfaceVec, Vec3, MAX_SURFACES};
 
 pub mod debounce;
 pub mod gyro;
+pub mod gyro_step;
 pub mod indicator;
 pub mod isolate;
 pub mod params;
 pub mod px4_rule;
 pub mod residual;
+pub mod scatter;
 pub mod seed000;
 pub mod supervisor;
 

@@ -196,6 +196,21 @@ crate::param_set! {
             "window of the slope fit that tells drift from bias";
         gyro_drift_rad_s2: f64 = 0.02, "rad/s²", [0.0, 100.0],
             "discrepancy slope above which a gyro fault is drift";
+        /// The rate-step test and why these values: `diagnose::gyro_step`.
+        gyro_step: bool = true, "bool", [0, 1],
+            "rate-step test: a jump of the measured rate that no moment made is a gyro bias (needs no attitude)";
+        gyro_step_min_rad_s: f64 = 0.05, "rad/s", [1e-4, 10.0],
+            "rate-step test: least jump of the unexplained rate that is judged (half the 0.1 rad/s bias the ArduPlane tests inject; 10 × the gyro noise of the SITLs)";
+        gyro_step_width_s: f64 = 0.06, "s", [1e-3, 1.0],
+            "rate-step test: the jump must be complete within this (an autopilot's gyro filter spreads it over two samples of 20-40 ms telemetry)";
+        gyro_step_after_s: f64 = 0.12, "s", [1e-3, 2.0],
+            "rate-step test: hold time; for this long after the jump the rate must follow the bias hypothesis";
+        gyro_step_tol: f64 = 0.5, "-", [0.0, 10.0],
+            "rate-step test: largest misfit (off-axis jump plus deviation from the predicted drift) as a fraction of the jump";
+        /// Chosen on the shared logs (dev): on `nominal_wind` the largest jump is 5.2-6.3 × its
+        /// mean absolute value, in calm flight 8 × it is 0.07-0.08 rad/s.
+        gyro_step_noise_k: f64 = 8.0, "-", [1.0, 100.0],
+            "rate-step test with noise_adapt: the jump threshold per axis is max(gyro_step_min_rad_s, this × the learnt mean |jump|)";
         indicator_window: usize = 100, "samples", [3, 100000],
             "seed 003 window L1";
         indicator_var: f64 = 0.01, "(rad/s²)²", [1e-12, 1e6],

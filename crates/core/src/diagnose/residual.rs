@@ -57,6 +57,7 @@
 
 use super::debounce::{held_for, latch};
 use super::params::{DiagnosisParams, TIME_EPS_S};
+use super::scatter::{Average, LearntScale};
 use crate::{Mat3, Vec3};
 
 /// Seed 000's ultimate bound on the observer error: `r0 = κ σ`, `κ = 2 λmax(P) / λmin(Qₗ)`
@@ -198,15 +199,10 @@ pub struct ResidualDetector {
     noise_k: f64,
     noise_clip: f64,
     noise_rise_per_s: f64,
-    /// The learnt RMS in force per axis (rad/s²).
-    noise_rms: Vec3,
+    /// The learnt RMS of f̂_lp per axis (rad/s²), see [`super::scatter`].
+    noise: LearntScale,
     /// Learning regardless of the detection, see [`ResidualDetector::set_calibrating`].
     calibrating: bool,
-    /// Exponentially weighted sum of f̂_lp² per axis ((rad/s²)²), not yet normalised.
-    noise_ms: Vec3,
-    /// The weight that sum has gathered (→ 1): the mean square is `noise_ms / noise_w`, the
-    /// plain mean over the flight so far until τ has passed (no bias towards 0 at the start).
-    noise_w: f64,
     /// Current per-axis floor σ_i (rad/s²), without the servo-lag allowance.
     floor_axis: Vec3,
     /// Time constant of the servo-lag allowance (s); 0 = off.
@@ -249,15 +245,13 @@ impl ResidualDetector {
             noise_k: p.noise_k,
             noise_clip: p.noise_clip,
             noise_rise_per_s: p.noise_rise_per_s,
-            noise_rms: Vec3::zeros(),
+            noise: LearntScale::new(Average::Rms),
             calibrating: false,
             servo_lag_s: p.servo_lag_uncertainty_s,
             control_slow: None,
             servo_allow: Vec3::zeros(),
             sigma_k: p.model_sigma_k,
             band_cap: None,
-            noise_ms: Vec3::zeros(),
-            noise_w: 0.0,
             floor_axis: Vec3::repeat(floor),
             rho_a: p.rel_error_a,
             rho_g: p.rel_error_gyro,
@@ -302,7 +296,7 @@ impl ResidualDetector {
 
     /// The learnt nominal RMS of f̂_lp per axis (rad/s²).
     pub fn noise_rms_rad_s2(&self) -> Vec3 {
-        self.noise_rms
+        self.noise.in_force()
     }
 
     /// While calibrating the scatter is learnt whatever the detection says; at its end the
@@ -324,29 +318,17 @@ impl ResidualDetector {
         }
         if (self.calibrating || !self.detected) && dt_s > 0.0 {
             let a = 1.0 - (-dt_s / self.noise_tau_s).exp();
-            for i in 0..3 {
-                let v = f[i].abs().min(self.noise_clip * self.floor_axis[i]);
-                self.noise_ms[i] += a * (v * v - self.noise_ms[i]);
-            }
-            self.noise_w += a * (1.0 - self.noise_w);
+            let clip = self.floor_axis * self.noise_clip;
+            let v = f.zip_map(&clip, |x, c| x.abs().min(c));
+            self.noise.add(&v, a);
         }
         // The average's RMS; in force at once while calibrating, else rising at most by
         // noise_rise_per_s per second from at least σ / k (where it starts to matter).
-        let avg = if self.noise_w > 0.0 {
-            (self.noise_ms / self.noise_w).map(f64::sqrt)
-        } else {
-            Vec3::zeros()
-        };
         let base = self.sigma_rad_s2 / self.noise_k;
         let rise = self.noise_rise_per_s.powf(dt_s.max(0.0));
+        let rms = self.noise.update(self.calibrating, base, rise);
         for i in 0..3 {
-            self.noise_rms[i] = if self.calibrating {
-                avg[i]
-            } else {
-                avg[i].min(self.noise_rms[i].max(base) * rise)
-            };
-            self.floor_axis[i] =
-                self.sigma_rad_s2.max(self.noise_k * self.noise_rms[i]) + self.margin_rad_s2;
+            self.floor_axis[i] = self.sigma_rad_s2.max(self.noise_k * rms[i]) + self.margin_rad_s2;
         }
     }
 

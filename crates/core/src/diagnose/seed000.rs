@@ -24,9 +24,20 @@
 //!    attitude (or with one that integrates the gyro, which the monitor cannot see through) a
 //!    gyro bias is isolated from the residual by the isolator's gyro hypotheses
 //!    (`isolation_gyro`, see [`super::isolate`]).
+//! 5. Rate-step test (`gyro_step`, [`super::gyro_step`]): a jump of the measured rate that
+//!    no moment made is a gyro bias on its axis, whatever the attitude source; a bias it holds
+//!    takes precedence over the residual's verdict. Without an attitude (the gyro monitor
+//!    off: beside an autopilot whose estimate integrates the gyro), while a jump that may
+//!    still pass is under way, a residual detection is held (not declared) until the test has
+//!    judged it, at most `gyro_step_width_s + gyro_step_after_s` later: the residual sees a
+//!    gyro step at once and would blame the surface whose column is nearest, and nothing else
+//!    would correct that first blame. With an attitude the detection is declared at once (the
+//!    hold costs a surface fault whose onset looks like a jump up to that time). While a residual detection has stood
+//!    longer than that, and for `recover_s` after it, the test takes no new bias.
 //!
 //! Sample rate: every duration (`arm_s`, `filter_tau_s`, `hold_s`, `strong_hold_s`, `clear_s`,
-//! `isolation_window_s`, `isolation_settle_s`, `gyro_hold_s`) is in seconds and is
+//! `isolation_window_s`, `isolation_settle_s`, `gyro_hold_s`, the `gyro_step_*` times) is in
+//! seconds and is
 //! accumulated from `dt_s`, so it means the same at 250 Hz and at 25-50 Hz telemetry (a
 //! hold shorter than one sample interval acts after one sample); the filters are
 //! discretised exactly (`1 − exp(−dt/τ)`). The one per-sample parameter is
@@ -38,6 +49,7 @@
 
 use super::debounce::{held_for, latch};
 use super::gyro::{GyroMonitor, GyroOut};
+use super::gyro_step::{GyroStep, GyroStepOut, GyroStepParams, Judging, StepIn};
 use super::indicator::FaultIndicator;
 use super::isolate::{bias_signature_columns, GyroVerdict, Isolator};
 use super::params::{DetectorKind, DiagnosisParams, DiagnosisParamsError, TIME_EPS_S};
@@ -60,6 +72,15 @@ pub struct Seed000Diagnoser {
     indicator: FaultIndicator,
     isolator: Isolator,
     gyro: GyroMonitor,
+    /// The rate-step test (`gyro_step`), None when off.
+    gyro_step: Option<GyroStep>,
+    /// Whether the diagnoser is calibrating ([`Diagnoser::set_calibrating`]).
+    calibrating: bool,
+    /// How long the residual's detection has stood (s; 0 while it does not).
+    detected_s: f64,
+    /// Time left (s) in which the rate-step test takes only reductions: `recover_s` after a
+    /// residual detection that was not a step's own.
+    other_fault_s: f64,
     primed: bool,
     /// Time since reset (s), for the arming delay.
     since_reset_s: f64,
@@ -101,6 +122,22 @@ impl Seed000Diagnoser {
             indicator: FaultIndicator::new(params.indicator_window, params.indicator_var),
             isolator: Isolator::new(model.b(), model.n_surfaces(), limits_rad, params),
             gyro: GyroMonitor::new(params),
+            gyro_step: params.gyro_step.then(|| {
+                GyroStep::new(GyroStepParams {
+                    min_rad_s: params.gyro_step_min_rad_s,
+                    width_s: params.gyro_step_width_s,
+                    after_s: params.gyro_step_after_s,
+                    tol: params.gyro_step_tol,
+                    adapt: params.noise_adapt,
+                    noise_k: params.gyro_step_noise_k,
+                    noise_tau_s: params.noise_tau_s,
+                    noise_rise_per_s: params.noise_rise_per_s,
+                    noise_clip: params.noise_clip,
+                })
+            }),
+            calibrating: false,
+            detected_s: 0.0,
+            other_fault_s: 0.0,
             primed: false,
             since_reset_s: 0.0,
             f_lp: Vec3::zeros(),
@@ -190,6 +227,45 @@ impl Seed000Diagnoser {
         }
     }
 
+    /// The rate-step test on this sample (off: nothing held). The model's acceleration over
+    /// the interval is taken at the previous sample's rate and this interval's positions.
+    /// It takes a step only once armed and not calibrating; while the residual's detection
+    /// has stood longer than the test's width + hold (so it is not this step's own), and for
+    /// `recover_s` after it, only one that brings a held bias back (the motion of a surface
+    /// fault and of the recovery from it is far from the model).
+    fn step_test(
+        &mut self,
+        y: &Vec3,
+        u: &SurfaceVec,
+        cols: &crate::Mat3,
+        armed: bool,
+        dt_s: f64,
+    ) -> GyroStepOut {
+        let judging = if !armed {
+            Judging::Off
+        } else if self.calibrating {
+            Judging::Calibrating
+        } else if self.other_fault_s > 0.0 {
+            Judging::Reductions
+        } else {
+            Judging::All
+        };
+        let model = &self.model;
+        match &mut self.gyro_step {
+            Some(s) => {
+                let accel = model.rhs(&s.prev_rate().unwrap_or(*y), u);
+                let input = StepIn {
+                    y,
+                    accel: &accel,
+                    control: &(model.b() * u),
+                    cols,
+                };
+                s.step(&input, judging, dt_s)
+            }
+            None => GyroStepOut::default(),
+        }
+    }
+
     /// A detection attributed to the isolator's surface verdict, or, without one (or while a
     /// gyro excursion is pending), to an unknown element as an additive fault.
     fn attribute(&self, out: &mut Diagnosis, gyro_pending: bool) {
@@ -247,6 +323,17 @@ fn gyro_fault(mut out: Diagnosis, g: &GyroOut) -> Diagnosis {
     out
 }
 
+/// A gyro bias held by the rate-step test on `axis`.
+fn step_gyro_fault(mut out: Diagnosis, axis: usize, s: &GyroStepOut) -> Diagnosis {
+    out.detected = true;
+    out.element = Some(Element::Gyro(axis));
+    out.class = Some(FaultClass::GyroBias);
+    out.flags = flags::GYRO | flags::GYRO_BIAS;
+    out.magnitude = s.bias_rad_s[axis];
+    out.gyro_bias_rad_s = s.bias_rad_s;
+    out
+}
+
 /// A gyro bias isolated from the model residual (the isolator's gyro hypotheses).
 fn residual_gyro_fault(out: &mut Diagnosis, g: &GyroVerdict) {
     out.element = Some(Element::Gyro(g.axis));
@@ -273,6 +360,7 @@ impl Diagnoser for Seed000Diagnoser {
     }
 
     fn set_calibrating(&mut self, on: bool) {
+        self.calibrating = on;
         if self.residual.set_calibrating(on) {
             // Judging starts: the excursion under way during calibration is not a fault's.
             self.in_excursion = false;
@@ -290,7 +378,12 @@ impl Diagnoser for Seed000Diagnoser {
         self.indicator.reset();
         self.isolator.reset();
         self.gyro.reset();
+        if let Some(s) = &mut self.gyro_step {
+            s.reset();
+        }
         self.primed = false;
+        self.detected_s = 0.0;
+        self.other_fault_s = 0.0;
         self.since_reset_s = 0.0;
         self.in_excursion = false;
         self.ind_above_s = 0.0;
@@ -305,15 +398,29 @@ impl Diagnoser for Seed000Diagnoser {
         let terms = ModelTerms::of(&self.model, &y, &u);
         self.follow_signals(&est.fault_rad_s2, terms, dt_s);
         self.since_reset_s += dt_s;
-        if self.since_reset_s < self.params.arm_s - TIME_EPS_S {
+        let armed = self.since_reset_s >= self.params.arm_s - TIME_EPS_S;
+        // The gyro-bias signature columns at the measured rate (isolator and rate-step test).
+        let cols = bias_signature_columns(&self.model, &y);
+        let step = self.step_test(&y, &u, &cols, armed, dt_s);
+        if !armed {
             // Not armed: follow the signals, decide nothing.
             self.baseline = self.f_lp;
             return Diagnosis::default();
         }
         let (above, detected, residual_norm, threshold) = self.detect(est, dt_s);
+        self.detected_s = if detected {
+            self.detected_s + dt_s
+        } else {
+            0.0
+        };
+        let p = &self.params;
+        self.other_fault_s = if self.detected_s > p.gyro_step_width_s + p.gyro_step_after_s {
+            p.recover_s
+        } else {
+            (self.other_fault_s - dt_s).max(0.0)
+        };
         // The gyro-bias hypotheses of the isolator, at the measured rate.
-        self.isolator
-            .set_gyro_columns(&bias_signature_columns(&self.model, &y));
+        self.isolator.set_gyro_columns(&cols);
         self.track_excursion(above || detected, &u, dt_s);
         let g = input.attitude_rad.map(|e| self.gyro.step(&y, &e, dt_s));
 
@@ -325,7 +432,17 @@ impl Diagnoser for Seed000Diagnoser {
         if let Some(g) = g.filter(|g| g.detected) {
             return gyro_fault(out, &g);
         }
-        if detected {
+        if let Some(i) = step.axis() {
+            return step_gyro_fault(out, i, &step);
+        }
+        // Without an attitude (no gyro monitor), a rate jump that may still pass the rate-step
+        // test holds the declaration (not the residual's debounce) until the test has judged
+        // it, at most its width + hold later: the residual sees a gyro step at once and would
+        // blame a surface.
+        let step_pending = detected
+            && input.attitude_rad.is_none()
+            && self.gyro_step.as_ref().is_some_and(|s| s.pending(&cols));
+        if detected && !step_pending {
             out.detected = true;
             // A gyro excursion under way: wait for the gyro verdict rather than blame a surface.
             let gyro_pending = g.is_some_and(|g| g.above.is_some());
