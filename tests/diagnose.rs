@@ -286,7 +286,8 @@ fn loss_of_effectiveness_50_default_allowance() {
 
 /// Without an attitude (as beside an autopilot whose estimate integrates the gyro) and at
 /// 40 Hz telemetry, a 0.1 rad/s bias step is found by the rate-step test on its axis within
-/// its width + hold (0.18 s) and a few samples, before any surface is blamed.
+/// its width + hold (0.18 s) and a few samples; the first declaration already names it (the
+/// residual's waits for the test).
 #[test]
 fn gyro_bias_step_without_attitude_at_telemetry_rate() {
     for axis in [0, 1, 2] {
@@ -312,5 +313,11 @@ fn gyro_bias_step_without_attitude_at_telemetry_rate() {
         let d = r.last_detected.expect("a detection");
         assert_eq!(d.element, Some(Element::Gyro(axis)), "axis {axis}: {d:?}");
         assert!((d.magnitude - 0.1).abs() < 0.03, "axis {axis}: {d:?}");
+        let f = r.first_after_onset.expect("a first detection");
+        assert_eq!(
+            f.element,
+            Some(Element::Gyro(axis)),
+            "axis {axis}: first {f:?}"
+        );
     }
 }

@@ -31,12 +31,14 @@
 //!
 //! i.e. the rate changed by at least the threshold within `gyro_step_width_s` on one axis,
 //! from a state in which neither the unexplained rate nor the commanded moment was moving,
-//! and at every sample of the `gyro_step_after_s` that followed (the test's hold time) it did
-//! what the bias predicts. A surface fault fails the fit: `after` keeps growing (an ArduPlane
+//! and at every history entry of the `gyro_step_after_s` that followed (the test's hold time;
+//! every sample at telemetry rates, every second at 250 Hz) it did what the bias predicts. A surface fault fails the fit: `after` keeps growing (an ArduPlane
 //! aileron hard-over: jump −0.16 rad/s, after −1.7 rad/s against −0.1 predicted); so does a
 //! short moment pulse, whose remainder shows as a second jump. The bias held per axis is the
 //! sum of the steps taken since the last reset (a bias that is removed is a step back), and is
-//! cleared on an axis whose sum falls below half of `gyro_step_min_rad_s`.
+//! cleared on an axis whose sum falls below half of `gyro_step_min_rad_s` or within the fit's
+//! tolerance of the step that brought it back. A sample that is not finite restarts the
+//! history; a step within `LEVEL_S` + 2 `width_s` + `after_s` of a restart cannot be judged.
 //!
 //! Threshold: `gyro_step_min_rad_s`; with `adapt` (`noise_adapt`, beside a real autopilot)
 //! per axis max(that, `noise_k` × the learnt mean |jump| of nominal flight), learnt with the
@@ -244,6 +246,12 @@ impl GyroStep {
             cols,
         } = *input;
         let calibrating = judging == Judging::Calibrating;
+        let finite = |v: &Vec3| v.iter().all(|x| x.is_finite());
+        if !(finite(y) && finite(accel) && finite(control)) {
+            // A sample that is not a number restarts the history at the next good one.
+            self.prev_y = None;
+            return self.out();
+        }
         let Some(prev) = self.prev_y.filter(|_| dt_s > 0.0) else {
             self.restart(y, control);
             return self.out();
@@ -258,7 +266,10 @@ impl GyroStep {
         }
         let thr = self.threshold_rad_s();
         if let Some((c, jump)) = self.candidate(self.now_s - self.p.after_s, &thr, cols) {
-            if self.p.adapt && (calibrating || self.bias == Vec3::zeros()) {
+            // Learnt as the residual's floor is: while calibrating, or judged with nothing held
+            // (not before arming, not beside another fault).
+            let nominal = judging == Judging::All && self.bias == Vec3::zeros();
+            if self.p.adapt && (calibrating || nominal) {
                 self.learn(&jump, &thr, calibrating, dt_s);
             }
             let passes =
@@ -266,12 +277,19 @@ impl GyroStep {
             if let Some(c) = c.filter(|_| passes) {
                 self.judged_until_s = c.t2;
                 let i = c.axis;
-                let reduces = (self.bias[i] + c.b).abs() < self.bias[i].abs();
+                let (held, new) = (self.bias[i], self.bias[i] + c.b);
+                let reduces = new.abs() < held.abs();
                 if judging == Judging::All || (judging == Judging::Reductions && reduces) {
-                    self.bias[i] += c.b;
-                    if self.bias[i].abs() < 0.5 * self.p.min_rad_s {
-                        self.bias[i] = 0.0;
-                    }
+                    // A step back that removes the held bias to within the fit's tolerance
+                    // (or overshoots it, where no new fault may be taken) clears it.
+                    let removed = reduces
+                        && (new.abs() <= self.p.tol * c.b.abs()
+                            || (judging == Judging::Reductions && new * held < 0.0));
+                    self.bias[i] = if removed || new.abs() < 0.5 * self.p.min_rad_s {
+                        0.0
+                    } else {
+                        new
+                    };
                 }
             }
         }
@@ -279,14 +297,18 @@ impl GyroStep {
     }
 
     /// Whether a step is under way that may still pass: a candidate whose jump ended within
-    /// the last `after_s` and whose misfit so far is within the tolerance. The caller asks
-    /// only while it would otherwise blame a surface.
-    pub fn pending(&self, cols: &Mat3) -> bool {
+    /// the last `after_s` and whose misfit so far is within the tolerance. The newest entry
+    /// counts only with `newest` (the caller's detection began at this sample): every moment's
+    /// onset looks like a jump at its newest entry, and a surface fault's fails the fit one
+    /// entry later, so a declaration on the very sample of a jump waits one sample for the
+    /// test, and a surface fault is declared at most one sample later. The caller asks only
+    /// while it would otherwise blame a surface.
+    pub fn pending(&self, cols: &Mat3, newest: bool) -> bool {
         let thr = self.threshold_rad_s();
         (0..self.len)
             .map(|k| self.t[(self.head + CAPACITY - k) % CAPACITY])
             .take_while(|&t2| t2 > self.now_s - self.p.after_s)
-            .filter(|&t2| t2 < self.now_s)
+            .filter(|&t2| newest || t2 < self.now_s)
             .filter_map(|t2| self.candidate(t2, &thr, cols).and_then(|(c, _)| c))
             .any(|c| c.t1 > self.judged_until_s && c.misfit <= self.p.tol * c.b.abs())
     }
@@ -345,7 +367,7 @@ impl GyroStep {
 
     /// Learn the scatter of the jump statistic, its mean absolute value (each sample clipped
     /// at `noise_clip` × the threshold in force): the jump's tails are heavy (manoeuvre
-    /// transients the model misses, of 20-30 × the mean in calm flight), which an RMS would
+    /// transients the model misses, of 14-33 × the mean in calm flight), which an RMS would
     /// follow. The scale in force rises at most by `noise_rise_per_s` per second except while
     /// calibrating.
     fn learn(&mut self, jump: &Vec3, thr: &Vec3, calibrating: bool, dt_s: f64) {
@@ -519,7 +541,12 @@ mod tests {
 
     #[test]
     fn no_new_bias_is_held_before_arming_while_calibrating_or_beside_another_fault() {
-        for judging in [Judging::Off, Judging::Calibrating, Judging::Reductions] {
+        for judging in [
+            Judging::Off,
+            Judging::Calibrating,
+            Judging::Reductions,
+            Judging::All,
+        ] {
             let mut g = GyroStep::new(params());
             let (cols, z) = (Mat3::zeros(), Vec3::zeros());
             let mut step = |y: &Vec3, dt| {
@@ -536,7 +563,13 @@ mod tests {
             while t < 2.0 {
                 t += 0.025;
                 let y = if t > 1.0 { Vec3::new(0.2, 0.0, 0.0) } else { z };
-                assert_eq!(step(&y, 0.025).axis(), None, "{judging:?}");
+                let held = step(&y, 0.025).axis();
+                if judging != Judging::All {
+                    assert_eq!(held, None, "{judging:?}");
+                } else if t > 1.5 {
+                    // The positive control: the same step is taken when judged.
+                    assert_eq!(held, Some(0), "{judging:?} at {t}");
+                }
             }
         }
     }
@@ -571,5 +604,29 @@ mod tests {
         }
         let thr = g.threshold_rad_s();
         assert!(thr.iter().all(|&v| v > 0.05 && v < 0.2), "{thr:?}");
+        // Judged from here on: a step of half the threshold on p is not taken, one of twice
+        // the threshold on q is (the noise goes on).
+        let mut fly = |g: &mut GyroStep, step: Vec3| {
+            for k in 0..80 {
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                let n = ((state >> 33) as f64 / (1u64 << 31) as f64 - 0.5) * 0.04;
+                let y = Vec3::repeat(n) + if k >= 20 { step } else { z };
+                let input = StepIn {
+                    y: &y,
+                    accel: &z,
+                    control: &z,
+                    cols: &cols,
+                };
+                g.step(&input, Judging::All, 0.025);
+            }
+            g.out()
+        };
+        let small = fly(&mut g, Vec3::new(0.5 * thr[0], 0.0, 0.0));
+        assert_eq!(small.axis(), None, "{small:?}");
+        let mut g2 = g.clone();
+        let big = fly(&mut g2, Vec3::new(0.5 * thr[0], 2.0 * thr[1], 0.0));
+        assert_eq!(big.axis(), Some(1), "{big:?}");
     }
 }

@@ -76,8 +76,15 @@ pub struct Seed000Diagnoser {
     gyro_step: Option<GyroStep>,
     /// Whether the diagnoser is calibrating ([`Diagnoser::set_calibrating`]).
     calibrating: bool,
-    /// How long the residual's detection has stood (s; 0 while it does not).
+    /// How long the residual's detection has stood declared (s; 0 while it does not).
     detected_s: f64,
+    /// Whether the residual's current detection has been declared (a held declaration waits
+    /// for the rate-step test only before it is first declared).
+    declared: bool,
+    /// Whether the rate-step test judged the last sample with [`Judging::All`].
+    step_judging_all: bool,
+    /// Whether the residual detected at the previous sample.
+    detected_before: bool,
     /// Time left (s) in which the rate-step test takes only reductions: `recover_s` after a
     /// residual detection that was not a step's own.
     other_fault_s: f64,
@@ -137,6 +144,9 @@ impl Seed000Diagnoser {
             }),
             calibrating: false,
             detected_s: 0.0,
+            declared: false,
+            step_judging_all: false,
+            detected_before: false,
             other_fault_s: 0.0,
             primed: false,
             since_reset_s: 0.0,
@@ -250,6 +260,7 @@ impl Seed000Diagnoser {
         } else {
             Judging::All
         };
+        self.step_judging_all = judging == Judging::All;
         let model = &self.model;
         match &mut self.gyro_step {
             Some(s) => {
@@ -383,6 +394,9 @@ impl Diagnoser for Seed000Diagnoser {
         }
         self.primed = false;
         self.detected_s = 0.0;
+        self.declared = false;
+        self.step_judging_all = false;
+        self.detected_before = false;
         self.other_fault_s = 0.0;
         self.since_reset_s = 0.0;
         self.in_excursion = false;
@@ -408,7 +422,24 @@ impl Diagnoser for Seed000Diagnoser {
             return Diagnosis::default();
         }
         let (above, detected, residual_norm, threshold) = self.detect(est, dt_s);
-        self.detected_s = if detected {
+        // Without an attitude (no gyro monitor), a rate jump that may still pass the rate-step
+        // test holds the declaration (not the residual's debounce) until the test has judged
+        // it, at most its width + hold later: the residual sees a gyro step at once and would
+        // blame a surface. Only before the detection is first declared, and only while the
+        // test may take a new bias.
+        let begins = detected && !self.detected_before;
+        self.detected_before = detected;
+        let step_pending = detected
+            && !self.declared
+            && self.step_judging_all
+            && input.attitude_rad.is_none()
+            && self
+                .gyro_step
+                .as_ref()
+                .is_some_and(|s| s.pending(&cols, begins));
+        let declared = detected && !step_pending;
+        self.declared = detected && (declared || self.declared);
+        self.detected_s = if declared {
             self.detected_s + dt_s
         } else {
             0.0
@@ -435,14 +466,7 @@ impl Diagnoser for Seed000Diagnoser {
         if let Some(i) = step.axis() {
             return step_gyro_fault(out, i, &step);
         }
-        // Without an attitude (no gyro monitor), a rate jump that may still pass the rate-step
-        // test holds the declaration (not the residual's debounce) until the test has judged
-        // it, at most its width + hold later: the residual sees a gyro step at once and would
-        // blame a surface.
-        let step_pending = detected
-            && input.attitude_rad.is_none()
-            && self.gyro_step.as_ref().is_some_and(|s| s.pending(&cols));
-        if detected && !step_pending {
+        if declared {
             out.detected = true;
             // A gyro excursion under way: wait for the gyro verdict rather than blame a surface.
             let gyro_pending = g.is_some_and(|g| g.above.is_some());
