@@ -198,7 +198,7 @@ crate::param_set! {
             "discrepancy slope above which a gyro fault is drift";
         /// The rate-step test and why these values: `diagnose::gyro_step`.
         gyro_step: bool = true, "bool", [0, 1],
-            "rate-step test: a jump of the measured rate that no moment made is a gyro bias (needs no attitude)";
+            "rate-step test: a jump of the measured rate that no moment made is a gyro bias (needs no attitude); with noise_adapt only on an airframe with identified uncertainties";
         gyro_step_min_rad_s: f64 = 0.05, "rad/s", [1e-4, 10.0],
             "rate-step test: least jump of the unexplained rate that is judged (half the 0.1 rad/s bias the ArduPlane tests inject; 10 × the gyro noise of the SITLs)";
         gyro_step_width_s: f64 = 0.06, "s", [1e-3, 1.0],

@@ -25,7 +25,11 @@
 //!    gyro bias is isolated from the residual by the isolator's gyro hypotheses
 //!    (`isolation_gyro`, see [`super::isolate`]).
 //! 5. Rate-step test (`gyro_step`, [`super::gyro_step`]): a jump of the measured rate that
-//!    no moment made is a gyro bias on its axis, whatever the attitude source; a bias it holds
+//!    no moment made is a gyro bias on its axis, whatever the attitude source. With
+//!    `noise_adapt` (beside a real autopilot) it runs only on an airframe with identified
+//!    uncertainties: it trusts the model's prediction of the commanded moment over 60 ms, and
+//!    beside PX4 SIH the template airframe's misprediction of a hard roll-out made 1.1 rad/s
+//!    "steps" (2 false alarms in 6 flights). A bias it holds
 //!    takes precedence over the residual's verdict. Without an attitude (the gyro monitor
 //!    off: beside an autopilot whose estimate integrates the gyro), while a jump that may
 //!    still pass is under way, a residual detection is held (not declared) until the test has
@@ -129,19 +133,22 @@ impl Seed000Diagnoser {
             indicator: FaultIndicator::new(params.indicator_window, params.indicator_var),
             isolator: Isolator::new(model.b(), model.n_surfaces(), limits_rad, params),
             gyro: GyroMonitor::new(params),
-            gyro_step: params.gyro_step.then(|| {
-                GyroStep::new(GyroStepParams {
-                    min_rad_s: params.gyro_step_min_rad_s,
-                    width_s: params.gyro_step_width_s,
-                    after_s: params.gyro_step_after_s,
-                    tol: params.gyro_step_tol,
-                    adapt: params.noise_adapt,
-                    noise_k: params.gyro_step_noise_k,
-                    noise_tau_s: params.noise_tau_s,
-                    noise_rise_per_s: params.noise_rise_per_s,
-                    noise_clip: params.noise_clip,
-                })
-            }),
+            // With the adaptive floor (beside a real autopilot) the test trusts the model's
+            // prediction over 60 ms only when the airframe carries identified uncertainties.
+            gyro_step: (params.gyro_step && (!params.noise_adapt || model.term_sigma().is_some()))
+                .then(|| {
+                    GyroStep::new(GyroStepParams {
+                        min_rad_s: params.gyro_step_min_rad_s,
+                        width_s: params.gyro_step_width_s,
+                        after_s: params.gyro_step_after_s,
+                        tol: params.gyro_step_tol,
+                        adapt: params.noise_adapt,
+                        noise_k: params.gyro_step_noise_k,
+                        noise_tau_s: params.noise_tau_s,
+                        noise_rise_per_s: params.noise_rise_per_s,
+                        noise_clip: params.noise_clip,
+                    })
+                }),
             calibrating: false,
             detected_s: 0.0,
             declared: false,
