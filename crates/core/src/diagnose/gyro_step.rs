@@ -32,8 +32,8 @@
 //! i.e. the rate changed by at least the threshold within `gyro_step_width_s` on one axis,
 //! from a state in which neither the unexplained rate nor the commanded moment was moving,
 //! and at every history entry of the `gyro_step_after_s` that followed (the test's hold time;
-//! every sample at telemetry rates, every second at 250 Hz) it did what the bias predicts. A surface fault fails the fit: `after` keeps growing (an ArduPlane
-//! aileron hard-over: jump −0.16 rad/s, after −1.7 rad/s against −0.1 predicted); so does a
+//! every sample at telemetry rates, every second at 250 Hz) it did what the bias predicts. A surface fault fails the fit: `after` keeps growing (the
+//! measured cases: docs/measurements.md, "the rate-step test"); so does a
 //! short moment pulse, whose remainder shows as a second jump. The bias held per axis is the
 //! sum of the steps taken since the last reset (a bias that is removed is a step back), and is
 //! cleared on an axis whose sum falls below half of `gyro_step_min_rad_s` or within the fit's

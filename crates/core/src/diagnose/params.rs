@@ -207,8 +207,7 @@ crate::param_set! {
             "rate-step test: hold time; for this long after the jump the rate must follow the bias hypothesis";
         gyro_step_tol: f64 = 0.5, "-", [0.0, 10.0],
             "rate-step test: largest misfit (off-axis jump plus deviation from the predicted drift) as a fraction of the jump";
-        /// Chosen on the shared logs (dev): on `nominal_wind` the largest jump is 5.2-6.3 × its
-        /// mean absolute value, in calm flight 8 × it is 0.07-0.08 rad/s.
+        /// Chosen on the shared logs (dev): docs/measurements.md, "the rate-step test".
         gyro_step_noise_k: f64 = 8.0, "-", [1.0, 100.0],
             "rate-step test with noise_adapt: the jump threshold per axis is max(gyro_step_min_rad_s, this × the learnt mean |jump|)";
         indicator_window: usize = 100, "samples", [3, 100000],

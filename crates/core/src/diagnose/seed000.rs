@@ -27,10 +27,9 @@
 //! 5. Rate-step test (`gyro_step`, [`super::gyro_step`]): a jump of the measured rate that
 //!    no moment made is a gyro bias on its axis, whatever the attitude source. With
 //!    `noise_adapt` (beside a real autopilot) it runs only on an airframe with identified
-//!    uncertainties: it trusts the model's prediction of the commanded moment over 60 ms, and
-//!    beside PX4 SIH the template airframe's misprediction of a hard roll-out made 1.1 rad/s
-//!    "steps" (2 false alarms in 6 flights). A bias it holds
-//!    takes precedence over the residual's verdict. Without an attitude (the gyro monitor
+//!    uncertainties: it trusts the model's prediction of the commanded moment over 60 ms,
+//!    which a template airframe does not earn (README, "PX4"). A bias it holds takes
+//!    precedence over the residual's verdict. Without an attitude (the gyro monitor
 //!    off: beside an autopilot whose estimate integrates the gyro), while a jump that may
 //!    still pass is under way, a residual detection is held (not declared) until the test has
 //!    judged it, at most `gyro_step_width_s + gyro_step_after_s` later: the residual sees a
@@ -85,8 +84,6 @@ pub struct Seed000Diagnoser {
     /// Whether the residual's current detection has been declared (a held declaration waits
     /// for the rate-step test only before it is first declared).
     declared: bool,
-    /// Whether the rate-step test judged the last sample with [`Judging::All`].
-    step_judging_all: bool,
     /// Whether the residual detected at the previous sample.
     detected_before: bool,
     /// Time left (s) in which the rate-step test takes only reductions: `recover_s` after a
@@ -152,7 +149,6 @@ impl Seed000Diagnoser {
             calibrating: false,
             detected_s: 0.0,
             declared: false,
-            step_judging_all: false,
             detected_before: false,
             other_fault_s: 0.0,
             primed: false,
@@ -244,21 +240,13 @@ impl Seed000Diagnoser {
         }
     }
 
-    /// The rate-step test on this sample (off: nothing held). The model's acceleration over
-    /// the interval is taken at the previous sample's rate and this interval's positions.
-    /// It takes a step only once armed and not calibrating; while the residual's detection
-    /// has stood longer than the test's width + hold (so it is not this step's own), and for
-    /// `recover_s` after it, only one that brings a held bias back (the motion of a surface
-    /// fault and of the recovery from it is far from the model).
-    fn step_test(
-        &mut self,
-        y: &Vec3,
-        u: &SurfaceVec,
-        cols: &crate::Mat3,
-        armed: bool,
-        dt_s: f64,
-    ) -> GyroStepOut {
-        let judging = if !armed {
+    /// What the rate-step test may take on this sample: a step only once armed and not
+    /// calibrating; while the residual's detection has stood longer than the test's width +
+    /// hold (so it is not this step's own), and for `recover_s` after it, only one that brings
+    /// a held bias back (the motion of a surface fault and of the recovery from it is far from
+    /// the model).
+    fn step_judging(&self, armed: bool) -> Judging {
+        if !armed {
             Judging::Off
         } else if self.calibrating {
             Judging::Calibrating
@@ -266,8 +254,19 @@ impl Seed000Diagnoser {
             Judging::Reductions
         } else {
             Judging::All
-        };
-        self.step_judging_all = judging == Judging::All;
+        }
+    }
+
+    /// The rate-step test on this sample (off: nothing held). The model's acceleration over
+    /// the interval is taken at the previous sample's rate and this interval's positions.
+    fn step_test(
+        &mut self,
+        y: &Vec3,
+        u: &SurfaceVec,
+        cols: &crate::Mat3,
+        judging: Judging,
+        dt_s: f64,
+    ) -> GyroStepOut {
         let model = &self.model;
         match &mut self.gyro_step {
             Some(s) => {
@@ -341,18 +340,20 @@ fn gyro_fault(mut out: Diagnosis, g: &GyroOut) -> Diagnosis {
     out
 }
 
-/// A gyro bias held by the rate-step test on `axis`.
+/// A gyro bias held by the rate-step test on `axis` (every axis's held bias reported).
 fn step_gyro_fault(mut out: Diagnosis, axis: usize, s: &GyroStepOut) -> Diagnosis {
+    let v = GyroVerdict {
+        axis,
+        bias_rad_s: s.bias_rad_s[axis],
+        fit: 1.0,
+    };
+    residual_gyro_fault(&mut out, &v);
     out.detected = true;
-    out.element = Some(Element::Gyro(axis));
-    out.class = Some(FaultClass::GyroBias);
-    out.flags = flags::GYRO | flags::GYRO_BIAS;
-    out.magnitude = s.bias_rad_s[axis];
     out.gyro_bias_rad_s = s.bias_rad_s;
     out
 }
 
-/// A gyro bias isolated from the model residual (the isolator's gyro hypotheses).
+/// A gyro-bias verdict on `g.axis`: the isolator's gyro hypotheses, or the rate-step test's.
 fn residual_gyro_fault(out: &mut Diagnosis, g: &GyroVerdict) {
     out.element = Some(Element::Gyro(g.axis));
     out.class = Some(FaultClass::GyroBias);
@@ -402,7 +403,6 @@ impl Diagnoser for Seed000Diagnoser {
         self.primed = false;
         self.detected_s = 0.0;
         self.declared = false;
-        self.step_judging_all = false;
         self.detected_before = false;
         self.other_fault_s = 0.0;
         self.since_reset_s = 0.0;
@@ -422,7 +422,8 @@ impl Diagnoser for Seed000Diagnoser {
         let armed = self.since_reset_s >= self.params.arm_s - TIME_EPS_S;
         // The gyro-bias signature columns at the measured rate (isolator and rate-step test).
         let cols = bias_signature_columns(&self.model, &y);
-        let step = self.step_test(&y, &u, &cols, armed, dt_s);
+        let judging = self.step_judging(armed);
+        let step = self.step_test(&y, &u, &cols, judging, dt_s);
         if !armed {
             // Not armed: follow the signals, decide nothing.
             self.baseline = self.f_lp;
@@ -438,7 +439,7 @@ impl Diagnoser for Seed000Diagnoser {
         self.detected_before = detected;
         let step_pending = detected
             && !self.declared
-            && self.step_judging_all
+            && judging == Judging::All
             && input.attitude_rad.is_none()
             && self
                 .gyro_step
