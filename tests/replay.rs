@@ -308,3 +308,43 @@ fn d_the_channel_map_comes_from_a_parameter_file() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("/nonexistent/vehicle.parm"));
 }
+
+#[test]
+fn e_a_log_without_accelerometer_is_said_once_and_counted() {
+    // The recorded ArduPlane flight (in the repository) carries the gyro only in ATTITUDE (no
+    // HIGHRES_IMU): the identified airframe's specific-force gains then see level flight, which
+    // the companion says once and counts; a log with HIGHRES_IMU counts none.
+    let repo = env!("CARGO_MANIFEST_DIR");
+    let af = format!("{repo}/airframes/arduplane-plane.identified.toml");
+    let log = format!("{repo}/tests/arduplane/recorded/nominal_breeze_seed41.tlog");
+    let o = mavftc()
+        .args(["replay", &log, "--airframe", &af, "--json"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rep = json(&o.stdout);
+    let n = rep["counters"]["no_specific_force"].as_u64().unwrap();
+    let samples = rep["counters"]["gyro_samples"].as_u64().unwrap();
+    assert!(n > samples / 2, "{n} of {samples}");
+    let said = rep["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|e| {
+            e["text"]
+                .as_str()
+                .unwrap_or("")
+                .starts_with("FTC no accelerometer")
+        })
+        .count();
+    assert_eq!(said, 1, "{}", rep["events"]);
+    let Some(d) = shared_logs() else { return };
+    let o = mavftc()
+        .arg("replay")
+        .arg(d.join("nominal_calm.tlog"))
+        .args(["--airframe", &af, "--json"])
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    assert_eq!(json(&o.stdout)["counters"]["no_specific_force"], 0);
+}

@@ -1,4 +1,4 @@
-//! `mavftc identify LOG.tlog --airframe TEMPLATE.toml --out AIRFRAME.toml [--json]
+//! `mavftc identify LOG.tlog [LOG2 …] --airframe TEMPLATE.toml --out AIRFRAME.toml [--json]
 //! [--segment t0:t1] [--set identify.KEY=VALUE]…`: the normalised angular-acceleration model
 //! from a nominal flight log.
 //!
@@ -9,7 +9,9 @@
 //! have sent: [`mavftc::link::dataflash`]), a template airframe in the normalised form. Output: the identified
 //! airframe TOML (uncertainty included), the per-axis fit table on stdout (or the whole
 //! result as JSON with `--json`). `--segment` limits the fit to t0..t1 s of the vehicle's boot
-//! clock. A log without enough excitation is refused with the message naming axis and manoeuvre.
+//! clock (one log only). Several logs of one vehicle are fitted together (`identify::fit_flights`:
+//! each log its own clock, window and held-out split, the rows stacked), e.g. a calm flight and
+//! a turbulent one. A log without enough excitation is refused with the message naming axis and manoeuvre.
 
 use anyhow::{bail, Context, Result};
 use mavftc::identify::{self, IdentifyParams, Options, Template};
@@ -20,9 +22,11 @@ use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
 pub struct IdentifyArgs {
-    /// Log of a nominal flight: MAVLink telemetry (.tlog), PX4 ULog (.ulg, told by its
-    /// magic bytes) or ArduPilot DataFlash (.BIN, told by its leading FMT message).
-    pub log: PathBuf,
+    /// Log(s) of nominal flights of one vehicle: MAVLink telemetry (.tlog), PX4 ULog (.ulg,
+    /// told by its magic bytes) or ArduPilot DataFlash (.BIN, told by its leading FMT
+    /// message). Several logs are fitted together as one regression.
+    #[arg(required = true, num_args = 1..)]
+    pub log: Vec<PathBuf>,
     /// Template airframe (normalised form): servo map, fallback values.
     #[arg(long)]
     pub airframe: PathBuf,
@@ -32,7 +36,7 @@ pub struct IdentifyArgs {
     /// Print the result as JSON instead of the table.
     #[arg(long)]
     pub json: bool,
-    /// Only t0:t1 (s, vehicle boot clock).
+    /// Only t0:t1 (s, vehicle boot clock); one log only.
     #[arg(long)]
     pub segment: Option<String>,
     /// Also report the identified model's residual RMS on this other log (tlog, ULog or
@@ -100,22 +104,30 @@ pub(super) fn run(a: IdentifyArgs) -> Result<()> {
     let tpl =
         Template::from_toml_str(&text).with_context(|| format!("{}", a.airframe.display()))?;
     let opts = options(&a)?;
-    let msgs = read_log(&a.log)?;
-    if msgs.is_empty() {
-        bail!("{}: no MAVLink frame found", a.log.display());
+    if a.log.len() > 1 && opts.segment_s.is_some() {
+        bail!("--segment applies to one log; give one log or no segment");
     }
-    let msgs_len = msgs.len();
-    let series =
-        series_from_messages(msgs.into_iter().map(|m| (m.time_us, m.header, m.msg)), &tpl)?;
-    let valid = series.valid.iter().filter(|v| **v).count();
-    let vmax = series.airspeed_m_s.iter().copied().fold(0.0, f64::max);
-    eprintln!(
-        "{}: {} frames, {} gyro samples ({valid} valid: armed, servo and airspeed present), max airspeed {vmax:.1} m/s",
-        a.log.display(),
-        msgs_len,
-        series.len()
-    );
-    let id = identify::fit(&series, &tpl, &opts)?;
+    let mut flights = Vec::with_capacity(a.log.len());
+    for log in &a.log {
+        let msgs = read_log(log)?;
+        if msgs.is_empty() {
+            bail!("{}: no MAVLink frame found", log.display());
+        }
+        let msgs_len = msgs.len();
+        let series =
+            series_from_messages(msgs.into_iter().map(|m| (m.time_us, m.header, m.msg)), &tpl)
+                .with_context(|| format!("{}", log.display()))?;
+        let valid = series.valid.iter().filter(|v| **v).count();
+        let vmax = series.airspeed_m_s.iter().copied().fold(0.0, f64::max);
+        eprintln!(
+            "{}: {} frames, {} gyro samples ({valid} valid: armed, servo and airspeed present), max airspeed {vmax:.1} m/s",
+            log.display(),
+            msgs_len,
+            series.len()
+        );
+        flights.push(series);
+    }
+    let id = identify::fit_flights(&flights, &tpl, &opts)?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&id)?);
     } else {

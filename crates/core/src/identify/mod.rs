@@ -13,6 +13,9 @@
 //! from the template and why), or [`IdentifyError`] — e.g. [`IdentifyError::NotExcited`]
 //! naming the axis and the manoeuvre that would fix it.
 //!
+//! Several flights of one vehicle can be fitted together ([`fit_flights`]): each keeps its own
+//! clock, window and split, their rows are stacked into one regression.
+//!
 //! Method, in order ([`fit`]):
 //! 1. data: samples with airspeed ≥ `min_airspeed_fraction`·V0 (in flight; the take-off run
 //!    and the ground are below it) inside the optional segment, whose smoothing window holds
@@ -47,7 +50,7 @@ pub mod template;
 mod tests;
 
 pub use params::IdentifyParams;
-pub use report::{AxisFit, Identified, KeptTerm, ParamReport};
+pub use report::{AxisFit, FlightHoldout, Identified, KeptTerm, ParamReport};
 pub use template::{Normalised, NormalisedSigma, Template, TemplateSurface};
 
 use crate::Vec3;
@@ -143,20 +146,43 @@ pub fn fit(
     template: &Template,
     options: &Options,
 ) -> Result<Identified, IdentifyError> {
+    fit_flights(std::slice::from_ref(series), template, options)
+}
+
+/// Identify one model from several nominal flights of the same vehicle (e.g. one in calm air
+/// and one in turbulence, whose gusts excite the sideslip that the calm flight's turns keep
+/// collinear with the yaw rate). Each flight keeps its own clock, smoothing window and
+/// interleaved fit / held-out split (the segment, when given, applies to every flight's
+/// clock); their rows are then stacked into one regression, each flight's rows weighted by the
+/// inverse of its own residual scale on that axis (a turbulent flight's gusts, unmodelled, would
+/// otherwise outvote a calm flight's clean data: feasible weighted least squares, see
+/// [`select::weighted_fit`]). Every reported figure (held-out RMS, R², sigmas) is over all
+/// flights together. No window spans two flights.
+pub fn fit_flights(
+    flights: &[Series],
+    template: &Template,
+    options: &Options,
+) -> Result<Identified, IdentifyError> {
     options.params.validate()?;
-    series.check(template.surfaces.len())?;
+    if flights.is_empty() {
+        return Err(IdentifyError::Series("no flight given".into()));
+    }
+    for s in flights {
+        s.check(template.surfaces.len())?;
+    }
     let p = &options.params;
-    let h = p.half_window(signals::median_step(&series.time_s));
+    let h: Vec<usize> = flights
+        .iter()
+        .map(|s| p.half_window(signals::median_step(&s.time_s)))
+        .collect();
     let tpl_servo = servo_of(template);
-    let base = signals::regressors(series, template, tpl_servo, h);
-    let split = select::split(&base, template, options);
+    let (base, split) = stacked(flights, template, tpl_servo, &h, options);
     let plan = select::plan(&base, &split, template, p)?;
     let mut best: Option<(Servo, f64)> = None;
     for delay_s in p.delay_grid_s(tpl_servo.delay_s) {
         for lag_s in p.lag_grid_s(tpl_servo.lag_s) {
             let sv = Servo { delay_s, lag_s };
-            let regs = signals::regressors(series, template, sv, h);
-            let split = select::split(&regs, template, options);
+            let (regs, split) = stacked(flights, template, sv, &h, options);
             let cost = select::lag_cost(&regs, &split, &plan, template, p);
             if cost.is_finite() && best.is_none_or(|(_, c)| cost < c) {
                 best = Some((sv, cost));
@@ -164,9 +190,30 @@ pub fn fit(
         }
     }
     let servo = best.map_or(tpl_servo, |(s, _)| s);
-    let regs = signals::regressors(series, template, servo, h);
-    let split = select::split(&regs, template, options);
+    let (regs, split) = stacked(flights, template, servo, &h, options);
     report::assemble(&regs, &split, &plan, template, p, servo)
+}
+
+/// Every flight's regressors and split (flight k with half window `h[k]`), rows stacked in
+/// flight order, split indices offset to match.
+fn stacked(
+    flights: &[Series],
+    template: &Template,
+    servo: Servo,
+    h: &[usize],
+    options: &Options,
+) -> (signals::Regressors, select::Split) {
+    let mut all = signals::Regressors::default();
+    let mut split = select::Split::default();
+    for (g, (s, &hk)) in flights.iter().zip(h).enumerate() {
+        let r = signals::regressors(s, template, servo, hk);
+        let sp = select::split(&r, template, options);
+        let off = all.time_s.len();
+        split.fit.extend(sp.fit.iter().map(|k| k + off));
+        split.hold.extend(sp.hold.iter().map(|k| k + off));
+        all.append(r, g);
+    }
+    (all, split)
 }
 
 /// One servo model for all surfaces: the largest delay and the largest lag of the airframe.

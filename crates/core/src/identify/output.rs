@@ -143,6 +143,27 @@ impl Identified {
         );
         for a in &self.axes {
             let _ = writeln!(o, "# {}: held-out residual RMS {:.4} rad/s^2, R^2 {:.3}, NRMSE {:.3} ({} fit / {} held-out samples)", a.axis, a.rms_holdout_rad_s2, a.r2_holdout, a.nrmse_holdout, a.n_fit, a.n_holdout);
+            if a.holdout_by_flight.len() > 1 {
+                let cells: Vec<String> = a
+                    .holdout_by_flight
+                    .iter()
+                    .enumerate()
+                    .map(|(g, h)| {
+                        format!(
+                            "flight {} {:.4} (R^2 {:.3})",
+                            g + 1,
+                            h.rms_holdout_rad_s2,
+                            h.r2_holdout
+                        )
+                    })
+                    .collect();
+                let _ = writeln!(
+                    o,
+                    "#   {} held out per flight: {}",
+                    a.axis,
+                    cells.join(", ")
+                );
+            }
         }
         for k in &self.kept {
             let _ = writeln!(o, "# kept from template: {}: {}", k.term, k.reason);
@@ -180,6 +201,28 @@ impl Identified {
                 a.condition_number,
                 a.outliers
             );
+        }
+        if self.axes.iter().any(|a| a.holdout_by_flight.len() > 1) {
+            let _ = writeln!(
+                o,
+                "held out, each flight alone (log order): rms_hold rad/s^2 (R2_hold)"
+            );
+            for a in &self.axes {
+                let cells: Vec<String> = a
+                    .holdout_by_flight
+                    .iter()
+                    .enumerate()
+                    .map(|(g, h)| {
+                        format!(
+                            "flight {}: {:.4} ({:.3})",
+                            g + 1,
+                            h.rms_holdout_rad_s2,
+                            h.r2_holdout
+                        )
+                    })
+                    .collect();
+                let _ = writeln!(o, "{:<6} {}", a.axis, cells.join(", "));
+            }
         }
         let _ = writeln!(
             o,

@@ -46,7 +46,8 @@ impl LsFit {
     }
 }
 
-fn mad_sigma(e: &[f64]) -> f64 {
+/// Robust standard deviation: 1.4826 × the median absolute value (0 for no sample).
+pub fn mad_sigma(e: &[f64]) -> f64 {
     let mut a: Vec<f64> = e.iter().map(|v| v.abs()).collect();
     if a.is_empty() {
         return 0.0;

@@ -7,7 +7,7 @@
 //! statistics: RMS of (measured − predicted) angular acceleration on the held-out rows, R² =
 //! 1 − SSE/SST (SST about the held-out mean), NRMSE = RMS / std of the measured values.
 
-use super::select::{column_name, matrix, target, template_coef, Plan, Split};
+use super::select::{column_name, matrix, target, template_coef, weighted_fit, Plan, Split};
 use super::signals::{Regressors, Servo};
 use super::{regress, IdentifyError, IdentifyParams, NormalisedSigma, Template, AXES};
 use nalgebra::DVector;
@@ -25,6 +25,9 @@ pub struct AxisFit {
     pub nrmse_holdout: f64,
     /// Std of the measured angular acceleration on the held-out rows (rad/s²).
     pub std_holdout_rad_s2: f64,
+    /// Held-out residual RMS (rad/s²) and R² of each flight alone, in the order given (one
+    /// entry for a single flight, equal to the pooled figures).
+    pub holdout_by_flight: Vec<FlightHoldout>,
     /// Condition number of the column-normalised weighted regressors.
     pub condition_number: f64,
     /// Fit rows down-weighted by the Huber step (|e| > k·σ).
@@ -32,6 +35,14 @@ pub struct AxisFit {
     /// Free terms, in the order of `correlation`.
     pub terms: Vec<String>,
     pub correlation: Vec<Vec<f64>>,
+}
+
+/// One flight's held-out figures on one axis.
+#[derive(Debug, Clone, Serialize)]
+pub struct FlightHoldout {
+    pub n_holdout: usize,
+    pub rms_holdout_rad_s2: f64,
+    pub r2_holdout: f64,
 }
 
 /// One parameter.
@@ -114,6 +125,25 @@ fn rms(e: &DVector<f64>) -> f64 {
     }
 }
 
+/// Held-out RMS and R² of the held-out rows whose flight is `g` (`flight_of` per held-out row).
+fn flight_holdout(
+    eh: &DVector<f64>,
+    yh: &DVector<f64>,
+    flight_of: &[usize],
+    g: usize,
+) -> FlightHoldout {
+    let idx: Vec<usize> = (0..eh.len()).filter(|&a| flight_of[a] == g).collect();
+    let e = DVector::from_iterator(idx.len(), idx.iter().map(|&a| eh[a]));
+    let y = DVector::from_iterator(idx.len(), idx.iter().map(|&a| yh[a]));
+    let m = if y.is_empty() { 0.0 } else { y.mean() };
+    let sst: f64 = y.iter().map(|v| (v - m) * (v - m)).sum();
+    FlightHoldout {
+        n_holdout: idx.len(),
+        rms_holdout_rad_s2: rms(&e),
+        r2_holdout: 1.0 - e.norm_squared() / sst,
+    }
+}
+
 /// Held-out and fit statistics of one axis.
 fn axis_fit(
     axis: &'static str,
@@ -122,7 +152,9 @@ fn axis_fit(
     eh: &DVector<f64>,
     yh: &DVector<f64>,
     terms: &[String],
+    flight_of_hold: &[usize],
 ) -> AxisFit {
+    let n_flights = flight_of_hold.iter().map(|g| g + 1).max().unwrap_or(1);
     let m = yh.mean();
     let sst: f64 = yh.iter().map(|v| (v - m) * (v - m)).sum();
     let std_h = (sst / yh.len().max(1) as f64).sqrt();
@@ -135,6 +167,9 @@ fn axis_fit(
         r2_holdout: 1.0 - eh.norm_squared() / sst,
         nrmse_holdout: rms(eh) / std_h,
         std_holdout_rad_s2: std_h,
+        holdout_by_flight: (0..n_flights)
+            .map(|g| flight_holdout(eh, yh, flight_of_hold, g))
+            .collect(),
         condition_number: f.condition,
         outliers: f.weights.iter().filter(|w| **w < 1.0).count(),
         terms: terms.to_vec(),
@@ -175,15 +210,15 @@ pub fn assemble(
         matrix(r, &s.hold, &plan.free),
     );
     let terms: Vec<String> = plan.free.iter().map(|&c| column_name(tpl, c)).collect();
+    let flight_of_hold: Vec<usize> = s.hold.iter().map(|&k| r.flight[k]).collect();
     let (mut axes, mut params) = (Vec::new(), Vec::new());
     for (i, axis) in AXES.iter().enumerate() {
         let yf = target(r, &s.fit, plan, tpl, i);
         let yh = target(r, &s.hold, plan, tpl, i);
-        let f = regress::fit(&xf, &yf, p.huber_k, p.irls_iterations)
-            .ok_or(IdentifyError::Singular { axis })?;
+        let f = weighted_fit(r, &s.fit, &xf, &yf, p).ok_or(IdentifyError::Singular { axis })?;
         let th = DVector::from_vec(f.theta.clone());
         let (ef, eh) = (&yf - &xf * &th, &yh - &xh * &th);
-        axes.push(axis_fit(axis, &f, &ef, &eh, &yh, &terms));
+        axes.push(axis_fit(axis, &f, &ef, &eh, &yh, &terms, &flight_of_hold));
         for (a, &c) in plan.free.iter().enumerate() {
             let sd = f.cov[(a, a)].max(0.0).sqrt();
             set(&mut af, &mut sig, &mut ssig, i, c, f.theta[a], sd);

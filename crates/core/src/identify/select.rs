@@ -246,21 +246,86 @@ pub fn target(
     )
 }
 
-/// Servo-lag cost: Σ over axes of residual variance / target variance on the fit part.
+/// One axis's robust fit on the fit rows `rows`, flights weighted alike: with one flight the
+/// Huber IRLS of [`regress::fit`]; with several, a first fit gives each flight's robust residual
+/// scale σ_g (1.4826·MAD), and the fit is redone with flight g's rows scaled by 1/σ_g, the
+/// scales re-estimated from each pass's residuals ([`FLIGHT_WEIGHT_ITERATIONS`] passes; feasible
+/// weighted least squares for noise whose variance differs between flights, e.g. calm air and
+/// turbulence). θ and its covariance are those of the weighted fit (the covariance is invariant
+/// to a common scale of the weights). None when singular.
+pub fn weighted_fit(
+    r: &Regressors,
+    rows: &[usize],
+    x: &DMatrix<f64>,
+    y: &DVector<f64>,
+    p: &IdentifyParams,
+) -> Option<regress::LsFit> {
+    let mut f = regress::fit(x, y, p.huber_k, p.irls_iterations)?;
+    let n_flights = rows.iter().map(|&k| r.flight[k] + 1).max().unwrap_or(0);
+    if n_flights <= 1 {
+        return Some(f);
+    }
+    for _ in 0..FLIGHT_WEIGHT_ITERATIONS {
+        // Residuals in the original units, whatever the weights of the previous pass.
+        let e = y - x * DVector::from_vec(f.theta.clone());
+        let scale: Vec<f64> = (0..n_flights)
+            .map(|g| {
+                let eg: Vec<f64> = (0..rows.len())
+                    .filter(|&a| r.flight[rows[a]] == g)
+                    .map(|a| e[a])
+                    .collect();
+                let s = regress::mad_sigma(&eg);
+                if s > 0.0 && s.is_finite() {
+                    1.0 / s
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let w = DVector::from_iterator(rows.len(), rows.iter().map(|&k| scale[r.flight[k]]));
+        let xw = DMatrix::from_fn(x.nrows(), x.ncols(), |a, b| w[a] * x[(a, b)]);
+        let yw = y.component_mul(&w);
+        f = regress::fit(&xw, &yw, p.huber_k, p.irls_iterations)?;
+    }
+    Some(f)
+}
+
+/// Passes of the flight weighting: the first pass's residual scales are those of an unweighted
+/// fit, which a turbulent flight spoils for the calm one too; the scales settle in 2-3 passes.
+const FLIGHT_WEIGHT_ITERATIONS: usize = 4;
+
+/// Servo-lag cost: Σ over axes and flights g of (n_g / n)·ln(residual variance of flight g)
+/// on the fit part (one flight: ln of the residual variance).
 pub fn lag_cost(r: &Regressors, s: &Split, plan: &Plan, tpl: &Template, p: &IdentifyParams) -> f64 {
     let x = matrix(r, &s.fit, &plan.free);
+    let n_flights = s.fit.iter().map(|&k| r.flight[k] + 1).max().unwrap_or(0);
     (0..3)
         .map(|i| {
             let y = target(r, &s.fit, plan, tpl, i);
-            let Some(f) = regress::fit(&x, &y, p.huber_k, p.irls_iterations) else {
+            let Some(f) = weighted_fit(r, &s.fit, &x, &y, p) else {
                 return f64::INFINITY;
             };
             let e = &y - &x * DVector::from_vec(f.theta);
             let n = e.len().max(1) as f64;
-            // Σ ln(residual variance): the Gaussian log-likelihood with each axis's noise
-            // variance profiled out, so a relative improvement counts alike on every axis
-            // (a sum of variances lets the worst-modelled axis choose the servo).
-            (e.norm_squared() / n).max(f64::MIN_POSITIVE).ln()
+            // Σ ln(residual variance): the Gaussian log-likelihood with each axis's (and each
+            // flight's) noise variance profiled out, so a relative improvement counts alike on
+            // every axis (a sum of variances lets the worst-modelled axis choose the servo).
+            (0..n_flights)
+                .map(|g| {
+                    let (mut ss, mut ng) = (0.0, 0usize);
+                    for (a, &k) in s.fit.iter().enumerate() {
+                        if r.flight[k] == g {
+                            ss += e[a] * e[a];
+                            ng += 1;
+                        }
+                    }
+                    if ng == 0 {
+                        0.0
+                    } else {
+                        ng as f64 / n * (ss / ng as f64).max(f64::MIN_POSITIVE).ln()
+                    }
+                })
+                .sum::<f64>()
         })
         .sum()
 }

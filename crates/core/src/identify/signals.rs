@@ -34,6 +34,20 @@ pub struct Regressors {
     pub rows: Vec<Vec<f64>>,
     /// Smoothed airspeed (m/s), per row.
     pub airspeed_m_s: Vec<f64>,
+    /// Index of the flight each row comes from (0 for a single flight).
+    pub flight: Vec<usize>,
+}
+
+impl Regressors {
+    /// Append flight `flight`'s rows (their indices shift by `self.time_s.len()`).
+    pub fn append(&mut self, mut other: Regressors, flight: usize) {
+        other.flight.iter_mut().for_each(|f| *f = flight);
+        self.time_s.append(&mut other.time_s);
+        self.y.append(&mut other.y);
+        self.rows.append(&mut other.rows);
+        self.airspeed_m_s.append(&mut other.airspeed_m_s);
+        self.flight.append(&mut other.flight);
+    }
 }
 
 /// Number of regressor columns for n surfaces.
@@ -221,6 +235,7 @@ pub fn regressors(s: &Series, tpl: &Template, servo: Servo, h: usize) -> Regress
         out.y.push([xd[0], xd[1], xd[2]]);
         out.rows.push(row);
         out.airspeed_m_s.push(dot(&|j| s.airspeed_m_s[j], &w0));
+        out.flight.push(0);
     }
     out
 }

@@ -47,6 +47,12 @@ const TRUE_LAG_S: f64 = 0.06;
 
 /// Fly `model` for `secs` at 1 kHz with a true servo delay and lag, sampled at 40 Hz.
 fn fly(model: &Template, secs: f64, excite: bool, seed: u64) -> Series {
+    fly_gusty(model, secs, excite, seed, 0.0)
+}
+
+/// As [`fly`], with an unmodelled angular-acceleration disturbance on every axis: uniform in
+/// ±`gust_rad_s2`, redrawn every 0.1 s (a stand-in for turbulence the model does not see).
+fn fly_gusty(model: &Template, secs: f64, excite: bool, seed: u64, gust_rad_s2: f64) -> Series {
     let mut rng = StdRng::seed_from_u64(seed);
     let (dt, every, tau) = (0.001, 25, TRUE_LAG_S);
     let delay_steps = (TRUE_DELAY_S / dt).round() as usize;
@@ -55,6 +61,7 @@ fn fly(model: &Template, secs: f64, excite: bool, seed: u64) -> Series {
     let mut x = Vec3::zeros();
     let (mut cmd, mut act) = ([0.0f64; 3], [0.0f64; 3]);
     let mut next_switch = [0.0f64; 3];
+    let mut gust = Vec3::zeros();
     let mut s = Series {
         deflection_rad: vec![Vec::new(); 3],
         ..Series::default()
@@ -69,6 +76,9 @@ fn fly(model: &Template, secs: f64, excite: bool, seed: u64) -> Series {
                 next_switch[j] = t + 0.025 * rng.gen_range(12..48) as f64;
             }
         }
+        if gust_rad_s2 > 0.0 && k % 100 == 0 {
+            gust = Vec3::from_fn(|_, _| rng.gen_range(-gust_rad_s2..gust_rad_s2));
+        }
         history.push(cmd);
         let late = history[k.saturating_sub(delay_steps)];
         for j in 0..3 {
@@ -82,7 +92,7 @@ fn fly(model: &Template, secs: f64, excite: bool, seed: u64) -> Series {
             1.0 * (0.7 * t).sin() + 0.5 * (2.3 * t).cos(),
             -9.8 + 2.0 * (0.4 * t).sin() + (1.9 * t).cos(),
         );
-        let mut xd = model.gyro_accel(&x);
+        let mut xd = model.gyro_accel(&x) + gust;
         for i in 0..3 {
             let d: f64 = (0..3).map(|j| n.rate_damping_per_s[i][j] * x[j]).sum();
             let b: f64 = (0..3)
@@ -211,4 +221,66 @@ fn params_reject_an_empty_lag_grid() {
     };
     assert!(p.validate().is_err());
     assert_eq!(IdentifyParams::default().lag_grid_s(0.1).len(), 21);
+}
+
+#[test]
+fn two_flights_identify_a_column_that_one_of_them_leaves_collinear() {
+    let model = truth();
+    // Flight 1 mixes the rudder with the aileron (collinear alone); flight 2 moves it freely.
+    let mut mixed = fly(&model, 150.0, true, 21);
+    mixed.deflection_rad[2] = mixed.deflection_rad[0].iter().map(|a| 0.5 * a).collect();
+    let alone = fit(&mixed, &model, &Options::default()).unwrap();
+    assert!(
+        alone.kept.iter().any(|k| k.term == "rudder"),
+        "{:?}",
+        alone.kept
+    );
+    let free = fly(&model, 150.0, true, 22);
+    let both = fit_flights(&[mixed, free], &model, &Options::default()).unwrap();
+    assert!(both.kept.is_empty(), "{:?}", both.kept);
+    for i in 0..3 {
+        within(
+            both.airframe.surfaces[2].accel_rad_s2_per_rad[i],
+            model.surfaces[2].accel_rad_s2_per_rad[i],
+            &format!("rudder B[{i}]"),
+        );
+    }
+    assert_eq!(both.axes[0].n_fit + both.axes[0].n_holdout, {
+        let n = |s: &Identified| s.axes[0].n_fit + s.axes[0].n_holdout;
+        n(&alone) + n(&fit(&fly(&model, 150.0, true, 22), &model, &Options::default()).unwrap())
+    });
+}
+
+#[test]
+fn a_turbulent_flight_is_weighted_below_a_calm_one() {
+    let model = truth();
+    let calm = fly(&model, 120.0, true, 31);
+    let rough = fly_gusty(&model, 120.0, true, 32, 3.0);
+    let both = fit_flights(&[calm.clone(), rough.clone()], &model, &Options::default()).unwrap();
+    let calm_only = fit(&calm, &model, &Options::default()).unwrap();
+    let rough_only = fit(&rough, &model, &Options::default()).unwrap();
+    let sigma = |id: &Identified| id.airframe.surfaces[0].sigma_accel_rad_s2_per_rad.unwrap()[0];
+    // Weighted by each flight's own residual scale, the pair is at least as precise as the calm
+    // flight alone (within 10 %: the rough flight adds little but must not spoil it) and far more
+    // precise than the rough one alone; the estimate stays within 5 % of the truth.
+    assert!(
+        sigma(&both) <= 1.1 * sigma(&calm_only),
+        "{} vs {}",
+        sigma(&both),
+        sigma(&calm_only)
+    );
+    assert!(sigma(&both) < 0.5 * sigma(&rough_only));
+    within(
+        both.airframe.surfaces[0].accel_rad_s2_per_rad[0],
+        model.surfaces[0].accel_rad_s2_per_rad[0],
+        "aileron B[0]",
+    );
+}
+
+#[test]
+fn no_flight_is_an_error() {
+    assert!(matches!(
+        fit_flights(&[], &truth(), &Options::default()),
+        Err(IdentifyError::Series(_))
+    ));
 }

@@ -41,4 +41,8 @@ pub struct Counters {
     pub stream_slow_interval_us: u64,
     /// STATUSTEXTs held back as repeats (counted, summarised once per window).
     pub statustext_suppressed: u64,
+    /// Samples judged with a scheduled model whose airframe has specific-force gains but
+    /// without an accelerometer reading beside the gyro (the model then assumes level flight:
+    /// a_y = 0, a_z = −g; said once on STATUSTEXT).
+    pub no_specific_force: u64,
 }

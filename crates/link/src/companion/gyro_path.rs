@@ -158,6 +158,14 @@ impl Companion {
         if let Some(c) = self.air_condition() {
             self.estimator.set_condition(&c);
             self.diagnoser.set_condition(&c);
+            if self.uses_specific_force && c.specific_force_m_s2.is_none() {
+                if self.no_specific_force == 0 {
+                    let text =
+                        "FTC no accelerometer with the gyro: model assumes level flight".into();
+                    self.say(t.now_s, 4, text, out);
+                }
+                self.no_specific_force += 1;
+            }
         }
         let gap_reset_s = self.ingest.timing().gap_reset_s;
         let (est, u) = self.estimator.step(

@@ -178,12 +178,23 @@ pub struct Companion {
     gyro_check_autopilot_attitude: bool,
     /// `companion.yaw_loop_external`.
     yaw_loop_external: bool,
+    /// The airframe's model has a specific-force gain (normalised `K` ≠ 0): it needs the
+    /// accelerometer beside the gyro (HIGHRES_IMU / SCALED_IMU).
+    uses_specific_force: bool,
+    /// Samples judged without it (see [`Counters::no_specific_force`]).
+    no_specific_force: u64,
     /// The latest results of the stages, for the periodic reports.
     latest: Snapshot,
 }
 
 impl Companion {
     pub fn new(airframe: Airframe, cfg: &Config, mode: OutputMode) -> Result<Self, CompanionError> {
+        let uses_specific_force = airframe.normalised.as_ref().is_some_and(|n| {
+            n.specific_force_rad_s2_per_m_s2
+                .as_flattened()
+                .iter()
+                .any(|k| *k != 0.0)
+        });
         Ok(Self {
             mode,
             ingest: Ingest::new(&airframe, &cfg.companion),
@@ -203,6 +214,8 @@ impl Companion {
             airspeed_scheduling: cfg.companion.airspeed_scheduling,
             gyro_check_autopilot_attitude: cfg.companion.gyro_check_autopilot_attitude,
             yaw_loop_external: cfg.companion.yaw_loop_external,
+            uses_specific_force,
+            no_specific_force: 0,
             latest: Snapshot::default(),
         })
     }
@@ -273,6 +286,7 @@ impl Companion {
             statustext_sent: r.statustext_sent,
             faults_declared: r.faults_declared,
             statustext_suppressed: r.statustext_suppressed,
+            no_specific_force: self.no_specific_force,
             ..self.ingest.counters()
         }
     }

@@ -140,7 +140,7 @@ impl RunSummary {
         eprintln!("  link: lost {} | restored {} | failed attempts {} | bytes dropped while down {} | receive errors {}", k.disconnects, k.reconnects, k.connect_failures, k.unsent_link_down_bytes, self.recv_errors);
         let c = &self.counters;
         eprintln!("  gyro samples {} (duplicates {}, out of order {}, gap resets {}, superseded source {})", c.gyro_samples, c.duplicates, c.out_of_order, c.gap_resets, c.superseded_source);
-        eprintln!("  source: before heartbeat {} | wrong system {} | wrong component {} | foreign heartbeats {} | candidates released {}; stale servo {} | stale attitude {}", c.before_heartbeat, c.wrong_system, c.wrong_component, c.foreign_heartbeats, c.candidates_released, c.stale_servo, c.stale_attitude);
+        eprintln!("  source: before heartbeat {} | wrong system {} | wrong component {} | foreign heartbeats {} | candidates released {}; stale servo {} | stale attitude {} | judged without accelerometer {}", c.before_heartbeat, c.wrong_system, c.wrong_component, c.foreign_heartbeats, c.candidates_released, c.stale_servo, c.stale_attitude, c.no_specific_force);
         eprintln!("  setpoints sent {}; reports {}; STATUSTEXT {}; telemetry losses {}; faults declared {}", c.setpoints_sent, c.status_sent, c.statustext_sent, c.telemetry_losses, c.faults_declared);
         eprintln!(
             "  stream requests accepted {} refused {}; streams granted {} given up {}; fast interval {} µs, slow {} µs; STATUSTEXT held back as repeats {}",
