@@ -17,8 +17,6 @@ if [ ! -x .venv/bin/python ]; then
   exit 1
 fi
 # The ArduPlane and PX4 SITL flights (tests/python/test_arduplane.py, test_px4.py) run here and
-# print their figures tables, PX4's acceptance criteria (marker px4_criteria) included.
-# ArduPlane's (marker arduplane_criteria) are not met reliably and run only on request:
-# `pytest -m arduplane_criteria ...` (README "ArduPlane": a false alarm in one nominal flight
-# of some runs).
-.venv/bin/python -m pytest -q tests/python -m "not arduplane_criteria"
+# print their figures tables, both autopilots' acceptance criteria (markers arduplane_criteria,
+# px4_criteria) included.
+.venv/bin/python -m pytest -q tests/python

@@ -231,3 +231,33 @@ fn after_take_off_and_settling_a_hard_over_is_declared_as_fast_as_in_flight() {
         "{take_off_blamed}"
     );
 }
+
+#[test]
+fn a_fault_standing_when_the_detector_disarms_ends_in_a_said_transition_to_nominal() {
+    // Flying, a hard-over declared; then "landed" (disarmed, 0 m/s): the gate resets the
+    // supervisor, which the ground station hears as a transition and the summary logs as one.
+    let c = CompanionUnderTest::start(config(), OutputMode::Rates);
+    let mut ap = FakeAutopilot::new(c.port);
+    ap.fly(3.0, 1, |_, _, _| {});
+    hard_over(&mut ap);
+    ap.fly(6.0, 1, |_, _, _| {});
+    ap.fly(8.0, 1, |_, msgs, _| on_the_ground(msgs));
+    ap.hear(0, std::time::Duration::from_millis(300));
+    let s = c.stop();
+    eprintln!("transitions {:?}", s.transitions);
+    assert!(!s.detections.is_empty(), "the hard-over is declared first");
+    let last = s.transitions.last().expect("transitions");
+    assert_eq!(last.to, "Nominal", "{:?}", s.transitions);
+    assert!(
+        last.text.ends_with("->Nominal: detector disarmed"),
+        "{last:?}"
+    );
+    assert_ne!(last.from, "Nominal");
+    assert_eq!(
+        count(&ap.heard.texts, "->Nominal: detector disarmed"),
+        1,
+        "{:?}",
+        ap.heard.texts
+    );
+    assert_eq!(s.final_state, "Nominal");
+}

@@ -18,6 +18,7 @@ printed at the end of the module and written to `arduplane_figures.txt` in the s
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -187,3 +188,21 @@ def test_attitude_mode_in_guided(flights):
     assert s["setpoints_sent"] and s["setpoints_sent"] > 0, s
     assert s["false_alarms"] == [], s["false_alarms"]
     assert d["truth"]["ground_contact_after_takeoff_time_boot_ms"] == []
+
+
+@pytest.mark.arduplane_criteria
+@pytest.mark.parametrize("name", list(FLIGHTS))
+def test_replay_of_the_companion_tlog_gives_the_live_transitions(flights, mavftc_bin, name):
+    """`mavftc replay` of the tlog the companion wrote (`--tlog`) reproduces the live run's
+    supervisor transitions exactly: same states, same samples, same words."""
+    d = flown(flights, name)
+    out = Path(d["out"])
+    live = _load(out / "companion.json")["transitions"]
+    cmd = [str(mavftc_bin), "replay", str(out / "companion.tlog"), "--json"]
+    cmd += ["--airframe", AIRFRAME] if AIRFRAME else []
+    cmd += FLIGHTS[name][0]  # the companion's --mode
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    rep = json.loads(r.stdout)["transitions"]
+    key = lambda ts: [(t["from"], t["to"], round(t["sample_t_s"], 6), t["text"]) for t in ts]
+    assert key(rep) == key(live), f"{name}: replay {key(rep)} vs live {key(live)}"

@@ -20,6 +20,7 @@ use super::supervisor::SupervisorIn;
 use super::{Companion, Stage, Time};
 use crate::dialect::MavMessage;
 use crate::mapping::AutopilotKind;
+use mavftc_core::diagnose::supervisor::SupervisorState;
 use mavftc_core::model::FlightCondition;
 use mavftc_sitl::Vec3;
 
@@ -134,10 +135,19 @@ impl Companion {
             None => {}
             Some(c @ Change::Armed) => self.say(now_s, 5, c.text(), out),
             Some(c @ Change::Disarmed(reason)) => {
+                let from = self.supervisor.state();
                 self.diagnoser.clear();
                 self.supervisor.reset();
                 self.latest.diag = Default::default();
                 self.say(now_s, 5, c.text(), out);
+                if from != SupervisorState::Nominal {
+                    // The reset is a transition too: said and logged as the supervisor's own
+                    // are, so a ground station and the run summary see the state it left.
+                    let sample_t_s = self.ingest.last_sample_us().map(|t| t as f64 * 1e-6);
+                    self.reports
+                        .forced_nominal(now_s, sample_t_s, from, "detector disarmed");
+                    self.reports.drain_into(out);
+                }
                 if reason == Closed::NoAirspeed {
                     let hint = "FTC: min_airspeed_m_s=0 to judge without VFR_HUD";
                     self.say(now_s, 5, hint.into(), out);

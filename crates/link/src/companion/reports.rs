@@ -209,6 +209,29 @@ impl Reports {
         }
     }
 
+    /// The supervisor put back to NOMINAL from `from` by the flight-phase gate (`why`): a
+    /// transition STATUSTEXT and event like the supervisor's own ("FTC Compensating->Nominal:
+    /// detector disarmed"), so the event log's transitions follow the state.
+    pub fn forced_nominal(
+        &mut self,
+        now_s: f64,
+        sample_t_s: Option<f64>,
+        from: SupervisorState,
+        why: &str,
+    ) {
+        let to = SupervisorState::Nominal;
+        self.text(
+            now_s,
+            sample_t_s,
+            to.severity(),
+            format!("FTC {from:?}->{to:?}: {why}"),
+        );
+        if let Some(e) = self.events.last_mut() {
+            e.state = Some(to);
+            e.element = None;
+        }
+    }
+
     /// A telemetry loss or recovery: said, or counted for the window's summary.
     pub fn telemetry(
         &mut self,
