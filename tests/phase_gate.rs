@@ -232,32 +232,48 @@ fn after_take_off_and_settling_a_hard_over_is_declared_as_fast_as_in_flight() {
     );
 }
 
+/// The SITL's telemetry with the airspeed below `min_airspeed_m_s` (armed, flying).
+fn slow(msgs: &mut [MavMessage]) {
+    for m in msgs.iter_mut() {
+        if let MavMessage::VFR_HUD(v) = m {
+            v.airspeed = 3.0;
+        }
+    }
+}
+
 #[test]
-fn a_fault_standing_when_the_detector_disarms_ends_in_a_said_transition_to_nominal() {
-    // Flying, a hard-over declared; then "landed" (disarmed, 0 m/s): the gate resets the
-    // supervisor, which the ground station hears as a transition and the summary logs as one.
+fn a_fault_is_held_while_the_gate_closes_in_flight_and_reset_when_the_flight_is_over() {
+    // Flying, a hard-over declared; then the airspeed dips (armed: an upset): the fault is
+    // held, not reported NOMINAL; then "landed" (disarmed, 0 m/s): the supervisor goes back to
+    // NOMINAL, heard as a transition and logged as one in the summary.
     let c = CompanionUnderTest::start(config(), OutputMode::Rates);
     let mut ap = FakeAutopilot::new(c.port);
     ap.fly(3.0, 1, |_, _, _| {});
     hard_over(&mut ap);
     ap.fly(6.0, 1, |_, _, _| {});
-    ap.fly(8.0, 1, |_, msgs, _| on_the_ground(msgs));
+    ap.fly(7.0, 1, |_, msgs, _| slow(msgs));
+    ap.fly(9.0, 1, |_, msgs, _| on_the_ground(msgs));
     ap.hear(0, std::time::Duration::from_millis(300));
     let s = c.stop();
-    eprintln!("transitions {:?}", s.transitions);
+    eprintln!(
+        "transitions {:?}\ntexts {:?}",
+        s.transitions, ap.heard.texts
+    );
     assert!(!s.detections.is_empty(), "the hard-over is declared first");
+    assert_eq!(
+        count(&ap.heard.texts, "FTC: detector disarmed: airspeed"),
+        1
+    );
+    assert_eq!(count(&ap.heard.texts, "FTC: fault held"), 1);
+    let held = event_at(&s, "FTC: fault held").expect("held");
     let last = s.transitions.last().expect("transitions");
     assert_eq!(last.to, "Nominal", "{:?}", s.transitions);
-    assert!(
-        last.text.ends_with("->Nominal: detector disarmed"),
-        "{last:?}"
-    );
     assert_ne!(last.from, "Nominal");
-    assert_eq!(
-        count(&ap.heard.texts, "->Nominal: detector disarmed"),
-        1,
-        "{:?}",
-        ap.heard.texts
+    assert!(last.text.ends_with("->Nominal: flight over"), "{last:?}");
+    assert!(
+        last.sample_t_s >= 7.0 && held < 7.0,
+        "held at {held}, reset at {last:?}"
     );
+    assert_eq!(count(&ap.heard.texts, "->Nominal: flight over"), 1);
     assert_eq!(s.final_state, "Nominal");
 }

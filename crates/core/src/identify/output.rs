@@ -144,25 +144,8 @@ impl Identified {
         for a in &self.axes {
             let _ = writeln!(o, "# {}: held-out residual RMS {:.4} rad/s^2, R^2 {:.3}, NRMSE {:.3} ({} fit / {} held-out samples)", a.axis, a.rms_holdout_rad_s2, a.r2_holdout, a.nrmse_holdout, a.n_fit, a.n_holdout);
             if a.holdout_by_flight.len() > 1 {
-                let cells: Vec<String> = a
-                    .holdout_by_flight
-                    .iter()
-                    .enumerate()
-                    .map(|(g, h)| {
-                        format!(
-                            "flight {} {:.4} (R^2 {:.3})",
-                            g + 1,
-                            h.rms_holdout_rad_s2,
-                            h.r2_holdout
-                        )
-                    })
-                    .collect();
-                let _ = writeln!(
-                    o,
-                    "#   {} held out per flight: {}",
-                    a.axis,
-                    cells.join(", ")
-                );
+                let cells = per_flight(a, "R^2 ");
+                let _ = writeln!(o, "#   {} held out per flight: {cells}", a.axis);
             }
         }
         for k in &self.kept {
@@ -208,20 +191,8 @@ impl Identified {
                 "held out, each flight alone (log order): rms_hold rad/s^2 (R2_hold)"
             );
             for a in &self.axes {
-                let cells: Vec<String> = a
-                    .holdout_by_flight
-                    .iter()
-                    .enumerate()
-                    .map(|(g, h)| {
-                        format!(
-                            "flight {}: {:.4} ({:.3})",
-                            g + 1,
-                            h.rms_holdout_rad_s2,
-                            h.r2_holdout
-                        )
-                    })
-                    .collect();
-                let _ = writeln!(o, "{:<6} {}", a.axis, cells.join(", "));
+                let cells = per_flight(a, "");
+                let _ = writeln!(o, "{:<6} {cells}", a.axis);
             }
         }
         let _ = writeln!(
@@ -246,4 +217,23 @@ impl Identified {
         }
         o
     }
+}
+
+/// One axis's held-out figures per flight: "flight 1 0.0679 (R^2 0.358), flight 2 …" (the R²
+/// label `r2_label` may be empty).
+fn per_flight(a: &super::AxisFit, r2_label: &str) -> String {
+    let cells: Vec<String> = a
+        .holdout_by_flight
+        .iter()
+        .enumerate()
+        .map(|(g, h)| {
+            format!(
+                "flight {} {:.4} ({r2_label}{:.3})",
+                g + 1,
+                h.rms_holdout_rad_s2,
+                h.r2_holdout
+            )
+        })
+        .collect();
+    cells.join(", ")
 }

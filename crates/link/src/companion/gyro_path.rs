@@ -135,24 +135,37 @@ impl Companion {
             None => {}
             Some(c @ Change::Armed) => self.say(now_s, 5, c.text(), out),
             Some(c @ Change::Disarmed(reason)) => {
-                let from = self.supervisor.state();
                 self.diagnoser.clear();
-                self.supervisor.reset();
                 self.latest.diag = Default::default();
                 self.say(now_s, 5, c.text(), out);
-                if from != SupervisorState::Nominal {
-                    // The reset is a transition too: said and logged as the supervisor's own
-                    // are, so a ground station and the run summary see the state it left.
-                    let sample_t_s = self.ingest.last_sample_us().map(|t| t as f64 * 1e-6);
-                    self.reports
-                        .forced_nominal(now_s, sample_t_s, from, "detector disarmed");
-                    self.reports.drain_into(out);
+                let standing = self.supervisor.state() != SupervisorState::Nominal;
+                if !flight_over(reason) && standing {
+                    // Closed in flight (low airspeed, EKF, stale data, mode change…): a fault
+                    // declared stays declared while nothing can be judged — an upset the fault
+                    // caused is no reason to report NOMINAL. Judged again once the gate opens.
+                    let text = "FTC: fault held until the detector judges again".into();
+                    self.say(now_s, 4, text, out);
+                } else if !standing {
+                    self.supervisor.reset();
                 }
                 if reason == Closed::NoAirspeed {
                     let hint = "FTC: min_airspeed_m_s=0 to judge without VFR_HUD";
                     self.say(now_s, 5, hint.into(), out);
                 }
             }
+        }
+        // The flight is over (disarmed, on the ground), whether the gate closed for it or for
+        // another reason first: a standing or held fault goes back to NOMINAL, said and logged
+        // as a transition like the supervisor's own, so a ground station and the run summary
+        // see the state it left.
+        let over = !self.phase.conditions_hold() && self.phase.reason().is_some_and(flight_over);
+        let from = self.supervisor.state();
+        if over && from != SupervisorState::Nominal {
+            self.supervisor.reset();
+            let sample_t_s = self.ingest.last_sample_us().map(|t| t as f64 * 1e-6);
+            self.reports
+                .forced_nominal(now_s, sample_t_s, from, "flight over");
+            self.reports.drain_into(out);
         }
     }
 
@@ -294,4 +307,10 @@ impl Companion {
             out.push(m);
         }
     }
+}
+
+/// A closed gate's reason that ends the flight (disarmed, on the ground): the supervisor is
+/// reset; any other reason holds its state (see [`Companion::on_gate`]).
+fn flight_over(reason: Closed) -> bool {
+    matches!(reason, Closed::Disarmed | Closed::OnGround)
 }

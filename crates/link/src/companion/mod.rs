@@ -44,9 +44,13 @@
 //!    from it are withheld (counted).
 //!    The sample then passes the flight-phase gate [`phase`] (`phase.rs`): armed, not on the
 //!    ground, above `min_airspeed_m_s`, EKF healthy, for `phase_settle_s`; when its conditions
-//!    come true the estimator and diagnoser restart, when it closes the diagnosis is cleared
-//!    and the supervisor goes back to NOMINAL; each opening and closing is said once by
-//!    STATUSTEXT ("FTC: detector armed" / "FTC: detector disarmed: <reason>"). While it is
+//!    come true the estimator and diagnoser restart, when it closes the diagnosis is cleared;
+//!    the supervisor goes back to NOMINAL when the flight is over (disarmed, on the ground:
+//!    "FTC Compensating->Nominal: flight over", a transition), and a fault standing when the
+//!    gate closes in flight (low airspeed, EKF, stale data, …) is held ("FTC: fault held until
+//!    the detector judges again") until the gate opens and judges again; each opening and
+//!    closing is said once by STATUSTEXT ("FTC: detector armed" / "FTC: detector disarmed:
+//!    <reason>"). While it is
 //!    closed the estimator keeps running (it restarts on the way back) and stages 3–5 are held:
 //!    no judgement, no declaration; FTC_STATUS then shows `residual_threshold` = +Inf. While
 //!    it settles the diagnoser (stage 3) runs as well, its output discarded and stages 4–5
