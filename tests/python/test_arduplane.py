@@ -38,8 +38,9 @@ score = sitl_flights.load_module("arduplane_score", AP_DIR / "score.py")
 SHARED = Path(os.environ.get("MAVFTC_SHARED", support.REPO.parent / "shared"))
 WITH_AP = SHARED / "tools" / "arduplane" / "with-arduplane.sh"
 SPEEDUP = os.environ.get("MAVFTC_ARDUPLANE_SPEEDUP", "8")
-# The airframe of this aircraft that `mavftc identify` produced from the shared nominal_calm log
-# (README "ArduPlane"); MAVFTC_ARDUPLANE_AIRFRAME="" flies the companion's built-in default.
+# The airframe of this aircraft that `mavftc identify` produced from the shared nominal_calm and
+# nominal_wind logs (README "ArduPlane"); MAVFTC_ARDUPLANE_AIRFRAME="" flies the companion's
+# built-in default.
 AIRFRAME = os.environ.get("MAVFTC_ARDUPLANE_AIRFRAME",
                           str(support.REPO / "airframes" / "arduplane-plane.identified.toml"))
 
