@@ -37,7 +37,8 @@
 //!    noise variance per axis, i.e. minimising Σ_axes ln(residual variance) (scale-free: the
 //!    roll axis that the servo model shapes is not outvoted by a worse-modelled pitch axis), or
 //!    the template's largest `delay_s` / `lag_s` when not fitted;
-//! 7. per axis, Huber-IRLS least squares ([`regress`]); held-out residual RMS, R², NRMSE.
+//! 7. per axis, Huber-IRLS least squares ([`regress`]), several flights weighted by their own
+//!    residual scales ([`select::weighted_fit`]); held-out residual RMS, R², NRMSE.
 
 mod output;
 pub mod params;
@@ -156,8 +157,8 @@ pub fn fit(
 /// clock); their rows are then stacked into one regression, each flight's rows weighted by the
 /// inverse of its own residual scale on that axis (a turbulent flight's gusts, unmodelled, would
 /// otherwise outvote a calm flight's clean data: feasible weighted least squares, see
-/// [`select::weighted_fit`]). Every reported figure (held-out RMS, R², sigmas) is over all
-/// flights together. No window spans two flights.
+/// [`select::weighted_fit`]). The held-out RMS and R² are reported pooled and per flight; the
+/// sigmas are those of the one weighted regression. No window spans two flights.
 pub fn fit_flights(
     flights: &[Series],
     template: &Template,

@@ -5,7 +5,8 @@
 //! Input: the final regressors, split and plan, the template, the lag τ (s). Output:
 //! [`Identified`]. Units: rad/s² for residuals, the model's units for parameters. Held-out
 //! statistics: RMS of (measured − predicted) angular acceleration on the held-out rows, R² =
-//! 1 − SSE/SST (SST about the held-out mean), NRMSE = RMS / std of the measured values.
+//! 1 − SSE/SST (SST about the held-out mean), NRMSE = RMS / std of the measured values; over
+//! all flights pooled and, for each flight alone, RMS and R² ([`FlightHoldout`]).
 
 use super::select::{column_name, matrix, target, template_coef, weighted_fit, Plan, Split};
 use super::signals::{Regressors, Servo};

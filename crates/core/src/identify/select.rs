@@ -251,8 +251,9 @@ pub fn target(
 /// scale σ_g (1.4826·MAD), and the fit is redone with flight g's rows scaled by 1/σ_g, the
 /// scales re-estimated from each pass's residuals ([`FLIGHT_WEIGHT_ITERATIONS`] passes; feasible
 /// weighted least squares for noise whose variance differs between flights, e.g. calm air and
-/// turbulence). θ and its covariance are those of the weighted fit (the covariance is invariant
-/// to a common scale of the weights). None when singular.
+/// turbulence). A flight without residual scale (no fit row, or all residuals 0) gets weight 0.
+/// θ and its covariance are those of the weighted fit (the covariance is invariant to a common
+/// scale of the weights). None when singular.
 pub fn weighted_fit(
     r: &Regressors,
     rows: &[usize],
@@ -261,7 +262,7 @@ pub fn weighted_fit(
     p: &IdentifyParams,
 ) -> Option<regress::LsFit> {
     let mut f = regress::fit(x, y, p.huber_k, p.irls_iterations)?;
-    let n_flights = rows.iter().map(|&k| r.flight[k] + 1).max().unwrap_or(0);
+    let n_flights = r.n_flights();
     if n_flights <= 1 {
         return Some(f);
     }
@@ -298,7 +299,7 @@ const FLIGHT_WEIGHT_ITERATIONS: usize = 4;
 /// on the fit part (one flight: ln of the residual variance).
 pub fn lag_cost(r: &Regressors, s: &Split, plan: &Plan, tpl: &Template, p: &IdentifyParams) -> f64 {
     let x = matrix(r, &s.fit, &plan.free);
-    let n_flights = s.fit.iter().map(|&k| r.flight[k] + 1).max().unwrap_or(0);
+    let n_flights = r.n_flights();
     (0..3)
         .map(|i| {
             let y = target(r, &s.fit, plan, tpl, i);

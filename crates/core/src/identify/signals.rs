@@ -39,6 +39,11 @@ pub struct Regressors {
 }
 
 impl Regressors {
+    /// Number of flights the rows come from (1 + the largest flight index; 0 without rows).
+    pub fn n_flights(&self) -> usize {
+        self.flight.iter().max().map_or(0, |g| g + 1)
+    }
+
     /// Append flight `flight`'s rows (their indices shift by `self.time_s.len()`).
     pub fn append(&mut self, mut other: Regressors, flight: usize) {
         other.flight.iter_mut().for_each(|f| *f = flight);

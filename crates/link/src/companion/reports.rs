@@ -211,7 +211,7 @@ impl Reports {
 
     /// The supervisor put back to NOMINAL from `from` by the flight-phase gate (`why`): a
     /// transition STATUSTEXT and event like the supervisor's own ("FTC Compensating->Nominal:
-    /// detector disarmed"), so the event log's transitions follow the state.
+    /// flight over"), so the event log's transitions follow the state.
     pub fn forced_nominal(
         &mut self,
         now_s: f64,
