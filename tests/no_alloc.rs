@@ -180,9 +180,16 @@ fn scheduling_does_not_allocate() {
     let mut rbf = RbfObserver::new(model, &cfg.observer);
     let mut hg = HighGainObserver::new(model, &HighGainParams::default()).expect("defaults");
     let limits = [0.4; 5];
-    let mut diag =
-        Seed000Diagnoser::new(model, &limits, &DiagnosisParams::default(), &cfg.observer)
-            .expect("defaults");
+    // With the self-calibration (and its control columns) on: its filter is in the hot path.
+    let learning = DiagnosisParams {
+        self_calibration: true,
+        selfcal_control: true,
+        ..Default::default()
+    };
+    let mut diag = Seed000Diagnoser::new(model, &limits, &learning, &cfg.observer).expect("valid");
+    // Calibrating: it learns whatever this synthetic flight's excursions (its f̂ is not a
+    // nominal flight's), so the learning path runs.
+    diag.set_calibrating(true);
     let dt = 25e-3;
     let mut step = |k: usize| {
         let t = k as f64 * dt;
@@ -223,4 +230,9 @@ fn scheduling_does_not_allocate() {
         step(k);
     }
     assert_eq!(allocs() - before, 0, "scheduling allocated");
+    let learnt = diag.self_calibration().map_or(0, |c| c.updates());
+    assert!(
+        learnt > 0,
+        "the self-calibration never updated: its path was not exercised"
+    );
 }

@@ -139,6 +139,12 @@ pub struct Suite {
     /// not counted and the false-alarm hours start after it. Onsets must come after it.
     #[serde(default)]
     pub calibration_s: f64,
+    /// Nominal flight before every fault run's onset (s; default 0): each onset and the fault
+    /// runs' duration are moved this much later, so a learning diagnoser (the learnt floor,
+    /// `diagnosis.self_calibration`) starts the fault from what it learnt in that flight;
+    /// alarms in it are false alarms of that run, like any before the onset.
+    #[serde(default)]
+    pub warmup_s: f64,
     /// A detection later than this after the onset (s) is scored as a miss (default 3 s).
     #[serde(default = "default_max_delay_s")]
     pub max_delay_s: f64,
@@ -384,7 +390,7 @@ impl Suite {
         let (mismatch, plant_perturbation) = self.mismatch_of(mm, seed, index);
         let (telemetry_hz, sensor_latency_s, turbulence_w20_m_s) = self.telemetry_of(seed, index);
         let (kind, magnitude, element, onset_s) = match fault {
-            Some((k, m, e, o)) => (Some(k), m, e, o),
+            Some((k, m, e, o)) => (Some(k), m, e, o + self.warmup_s),
             None => (None, 0.0, 0, f64::NAN),
         };
         Scenario {
@@ -394,7 +400,7 @@ impl Suite {
             element,
             onset_s,
             duration_s: if kind.is_some() {
-                self.fault_duration_s
+                self.fault_duration_s + self.warmup_s
             } else {
                 self.nominal_duration_s
             },

@@ -168,6 +168,12 @@ impl Suite {
 
     /// Every `[[fault]]` group: non-empty, elements in range, magnitudes valid for the kind.
     fn validate_faults(&self) -> Result<(), Refusal> {
+        if !(self.warmup_s.is_finite() && (0.0..=3600.0).contains(&self.warmup_s)) {
+            return Err(bad(
+                "warmup_s",
+                format!("must be in [0, 3600] s, got {}", self.warmup_s),
+            ));
+        }
         for (g, f) in self.faults.iter().enumerate() {
             let key = |k: &str| format!("fault[{g}].{k}");
             if f.magnitudes.is_empty() || f.elements.is_empty() {

@@ -23,7 +23,35 @@
 //!
 //! Sums are kept incrementally and recomputed from the buffer every L1 samples (rounding).
 
+use super::debounce::{held_for, latch};
+use super::params::{DiagnosisParams, TIME_EPS_S};
 use crate::Vec3;
+
+/// The debounce of the indicator mode: d(k) > β for `hold_s` detects, below `exit_ratio` β for
+/// `clear_s` clears (the residual's rules).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct IndicatorDebounce {
+    above_s: f64,
+    below_s: f64,
+    detected: bool,
+}
+
+impl IndicatorDebounce {
+    /// One sample of d: (above β now, debounced detection).
+    pub fn step(&mut self, d: f64, p: &DiagnosisParams, dt_s: f64) -> (bool, bool) {
+        let above = d > p.indicator_beta;
+        self.above_s = held_for(self.above_s, above, dt_s);
+        latch(
+            &mut self.detected,
+            &mut self.below_s,
+            above && self.above_s >= p.hold_s - TIME_EPS_S,
+            d < p.exit_ratio * p.indicator_beta,
+            p.clear_s,
+            dt_s,
+        );
+        (above, self.detected)
+    }
+}
 
 #[derive(Debug, Clone)]
 pub struct FaultIndicator {

@@ -24,7 +24,9 @@ pub mod px4_rule;
 pub mod residual;
 pub mod scatter;
 pub mod seed000;
+pub mod selfcal;
 pub mod supervisor;
+mod verdict;
 
 pub use params::{DiagnosisParams, DIAG_PARAMS};
 pub use seed000::Seed000Diagnoser;

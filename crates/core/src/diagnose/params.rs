@@ -55,6 +55,12 @@
 //!   0.14 s per 60°).
 //! - How these were chosen (dev data: the shared ArduPlane logs; the arena's hard-overs
 //!   without the rise limit): `docs/measurements.md`, "ArduPlane SITL".
+//! - self-calibration off (`diagnose::selfcal`): on the dev suite with a 60 s warm-up
+//!   (`arena/suites/dev_warm.toml`) it detected 4 more of 176 fault runs (within the ±7 of
+//!   binomial scatter) with 0 false alarms either way, and it left every verdict of the shared
+//!   ArduPlane logs unchanged: it does not win, so it stays off (README, "Self-calibration").
+//!   Forgetting 30 s (the floor's τ), updates every 20 ms (≈ τ of f̂'s filter), ρ floor 0.05,
+//!   B not learnt (`selfcal_control`: see its doc).
 //! - σ = 0.2 rad/s²: the largest turbulence level of the arena suites (seed 000's 0.5 is
 //!   a proof bound; with it only faults above ≈ 0.8 rad/s² are detectable).
 //! - margin 0.12 rad/s²: on top of σ, the estimation noise of f̂_lp that is not
@@ -138,6 +144,22 @@ crate::param_set! {
         /// without `sigma` keys, so this changes nothing for such an airframe.
         model_sigma_k: f64 = 3.0, "-", [0.0, 10.0],
             "each axis's floor is widened by model_sigma_k × the 1-σ band of the model's prediction that the airframe's sigma keys give at the present rates and deflections (Σ|σ_term × its regressor|); 0 = ignore them";
+        /// The learnt model and its covariance: `diagnose::selfcal`. Off by default: on the
+        /// dev suite it did not win (README, "Self-calibration").
+        self_calibration: bool = false, "bool", [0, 1],
+            "in-flight self-calibration: a parameter Kalman filter learns the model's error in the rate damping and the constant moment (and B with selfcal_control) while no excursion, detection or gyro fault stands (and recover_s after); f̂ is judged less the learnt correction, and its covariance band (× model_sigma_k) replaces the fixed ρ_A, which falls to selfcal_rho_floor";
+        selfcal_forgetting_s: f64 = 30.0, "s", [1.0, 3600.0],
+            "self-calibration forgetting time T_f: the learnt model is a least-squares fit over about this window, so nothing is followed faster (long against a detection, ≤ 3 s)";
+        selfcal_update_s: f64 = 0.02, "s", [1e-4, 10.0],
+            "self-calibration: least interval between updates (about filter_tau_s: the low-passed f̂ is correlated over it)";
+        /// Off: the faults the detector must see are changes of B (a loss of effectiveness
+        /// is one), and in closed loop the commands are correlated with the rates, so a
+        /// learnt B both confounds the two and cancels part of a fault's signature as the
+        /// loop reacts (dev_warm figures: docs/measurements.md, "Self-calibration").
+        selfcal_control: bool = false, "bool", [0, 1],
+            "self-calibration also learns the control columns of B (then ρ_B too falls to selfcal_rho_floor); off: B keeps its fixed ρ_B";
+        selfcal_rho_floor: f64 = 0.05, "-", [0.0, 2.0],
+            "with self-calibration, ρ_A (and ρ_B with selfcal_control) of the model-uncertainty set: the relative error the learnt model keeps beside its covariance band (the part a linear fit over T_f cannot follow)";
         rel_error_a: f64 = 0.2, "-", [0.0, 2.0],
             "relative model error ρ_A on the rate-damping part I⁻¹ D y of A(y) y";
         /// A common factor on the whole inertia leaves this part exact, unequal errors on its

@@ -10,6 +10,9 @@
 //! 0. Nothing is decided for `arm_s` after a reset (estimator convergence).
 //! 1. f̂, the damping and gyroscopic parts of A(y) y, and B u_cmd are low-passed (time
 //!    constant `filter_tau_s`).
+//! 1b. Self-calibration (`self_calibration`, [`super::selfcal`]): the damping and constant-moment
+//!    errors learnt in healthy flight are taken off f̂_lp before everything below; the learnt
+//!    covariance band replaces the identified band, ρ_A falls to `selfcal_rho_floor`.
 //! 2. Detection: [`ResidualDetector`] (structured residual against σ + margin and the
 //!    ρ_A, ρ_G, ρ_B model-uncertainty set, plus the ‖e_m‖ > r0 ball test), or, with
 //!    `detector = indicator`, seed 003's d(k) on f̂ against β ([`FaultIndicator`]); both
@@ -50,13 +53,14 @@
 //! Flags: ACTUATOR | STUCK/HARDOVER/FLOAT/LOSS_OF_EFFECTIVENESS for an isolated surface,
 //! ADDITIVE for an unattributed moment fault, GYRO | GYRO_BIAS/GYRO_DRIFT for a gyro axis.
 
-use super::debounce::{held_for, latch};
-use super::gyro::{GyroMonitor, GyroOut};
+use super::gyro::GyroMonitor;
 use super::gyro_step::{GyroStep, GyroStepOut, GyroStepParams, Judging, StepIn};
-use super::indicator::FaultIndicator;
-use super::isolate::{bias_signature_columns, GyroVerdict, Isolator};
+use super::indicator::{FaultIndicator, IndicatorDebounce};
+use super::isolate::{bias_signature_columns, Isolator};
 use super::params::{DetectorKind, DiagnosisParams, DiagnosisParamsError, TIME_EPS_S};
 use super::residual::{ball_radius, ModelTerms, ResidualDetector};
+use super::selfcal::{SelfCal, SelfCalParams};
+use super::verdict::{gyro_fault, residual_gyro_fault, step_gyro_fault, surface_flags};
 use super::{flags, Diagnoser, Diagnosis, DiagnosisInput, Element, FaultClass};
 use crate::estimate::Estimate;
 use crate::model::ControlModel;
@@ -90,19 +94,23 @@ pub struct Seed000Diagnoser {
     /// residual detection that was not a step's own.
     other_fault_s: f64,
     primed: bool,
+    /// In-flight self-calibration (`self_calibration`), None when off.
+    selfcal: Option<SelfCal>,
     /// Time since reset (s), for the arming delay.
     since_reset_s: f64,
+    /// Low-passed f̂ less the self-calibration's learnt correction (f̂_lp itself without it):
+    /// what the detector and the isolator judge.
     f_lp: Vec3,
+    /// Low-passed f̂ as estimated (what the self-calibration learns from).
+    f_raw_lp: Vec3,
     /// Low-passed model terms (damping, gyroscopic, control).
     terms_lp: ModelTerms,
     baseline: Vec3,
     in_excursion: bool,
     /// Time since the current excursion began (s).
     excursion_s: f64,
-    // Indicator-mode debounce.
-    ind_above_s: f64,
-    ind_below_s: f64,
-    ind_detected: bool,
+    /// Indicator-mode debounce.
+    ind_debounce: IndicatorDebounce,
 }
 
 impl Seed000Diagnoser {
@@ -115,6 +123,15 @@ impl Seed000Diagnoser {
         observer: &RbfParams,
     ) -> Result<Self, DiagnosisParamsError> {
         params.validate()?;
+        // With self-calibration the learnt covariance carries the damping and control errors;
+        // the fixed ρ_A, ρ_B fall to their floor.
+        let mut detector_params = *params;
+        if params.self_calibration {
+            detector_params.rel_error_a = params.selfcal_rho_floor.min(params.rel_error_a);
+            if params.selfcal_control {
+                detector_params.rel_error_b = params.selfcal_rho_floor.min(params.rel_error_b);
+            }
+        }
         let r0 = ball_radius(
             &observer.p_matrix(),
             &observer.q_lyapunov(),
@@ -124,7 +141,7 @@ impl Seed000Diagnoser {
             model,
             params: *params,
             residual: ResidualDetector::new(
-                params,
+                &detector_params,
                 params.ball_factor * r0 + params.ball_noise_rad_s,
             ),
             indicator: FaultIndicator::new(params.indicator_window, params.indicator_var),
@@ -146,6 +163,20 @@ impl Seed000Diagnoser {
                         noise_clip: params.noise_clip,
                     })
                 }),
+            selfcal: params.self_calibration.then(|| {
+                SelfCal::new(
+                    &model,
+                    SelfCalParams {
+                        forgetting_s: params.selfcal_forgetting_s,
+                        update_s: params.selfcal_update_s,
+                        noise_tau_s: params.noise_tau_s,
+                        sigma_rad_s2: params.sigma_rad_s2,
+                        rho_a: params.rel_error_a,
+                        rho_b: params.rel_error_b,
+                        learn_control: params.selfcal_control,
+                    },
+                )
+            }),
             calibrating: false,
             detected_s: 0.0,
             declared: false,
@@ -154,49 +185,66 @@ impl Seed000Diagnoser {
             primed: false,
             since_reset_s: 0.0,
             f_lp: Vec3::zeros(),
+            f_raw_lp: Vec3::zeros(),
             terms_lp: ModelTerms::default(),
             baseline: Vec3::zeros(),
             in_excursion: false,
             excursion_s: 0.0,
-            ind_above_s: 0.0,
-            ind_below_s: 0.0,
-            ind_detected: false,
+            ind_debounce: IndicatorDebounce::default(),
         })
     }
 
-    /// The debounce of the indicator mode (same rules as the residual's).
-    fn indicator_step(&mut self, d: f64, dt_s: f64) -> (bool, bool) {
-        let p = &self.params;
-        let above = d > p.indicator_beta;
-        self.ind_above_s = held_for(self.ind_above_s, above, dt_s);
-        latch(
-            &mut self.ind_detected,
-            &mut self.ind_below_s,
-            above && self.ind_above_s >= p.hold_s - TIME_EPS_S,
-            d < p.exit_ratio * p.indicator_beta,
-            p.clear_s,
-            dt_s,
-        );
-        (above, self.ind_detected)
-    }
-
     /// Low-pass f̂ and the model terms (time constant `filter_tau_s`); the first sample after a
-    /// reset primes the filters and the baseline.
-    fn follow_signals(&mut self, fault_rad_s2: &Vec3, terms: ModelTerms, dt_s: f64) {
-        if !self.primed {
-            self.f_lp = *fault_rad_s2;
+    /// reset primes the filters and the baseline. With self-calibration, it learns from this
+    /// sample if allowed ([`Self::freeze`]); f̂_lp is the estimate less its correction, the
+    /// identified band replaced by its covariance band.
+    fn follow_signals(
+        &mut self,
+        fault_rad_s2: &Vec3,
+        terms: ModelTerms,
+        y: &Vec3,
+        u: &SurfaceVec,
+        dt_s: f64,
+    ) {
+        let a = if !self.primed {
+            self.f_raw_lp = *fault_rad_s2;
             self.terms_lp = terms;
-            self.baseline = self.f_lp;
-            self.primed = true;
+            1.0
         } else {
             let a = if self.params.filter_tau_s > 0.0 {
                 1.0 - (-dt_s / self.params.filter_tau_s).exp()
             } else {
                 1.0
             };
-            self.f_lp += (fault_rad_s2 - self.f_lp) * a;
+            self.f_raw_lp += (fault_rad_s2 - self.f_raw_lp) * a;
             self.terms_lp.follow(&terms, a);
+            a
+        };
+        self.f_lp = match &mut self.selfcal {
+            Some(cal) => {
+                cal.step(&self.f_raw_lp, y, u, a, dt_s);
+                self.terms_lp.uncertainty = cal.band();
+                self.f_raw_lp - cal.correction()
+            }
+            None => self.f_raw_lp,
+        };
+        if !self.primed {
+            self.baseline = self.f_lp;
+            self.primed = true;
         }
+    }
+
+    /// Whether the self-calibration may learn from the next sample ([`SelfCal::gate`]).
+    fn freeze(&mut self, armed: bool, quiet: bool, declared: bool, dt_s: f64) {
+        let (c, recover_s) = (self.calibrating, self.params.recover_s);
+        if let Some(s) = self.selfcal.as_mut() {
+            s.gate(armed, c, quiet, declared, recover_s, dt_s);
+        }
+    }
+
+    /// The self-calibration, when on (its learnt errors and band, for reports and tests).
+    pub fn self_calibration(&self) -> Option<&SelfCal> {
+        self.selfcal.as_ref()
     }
 
     /// The detector in force: (above its threshold this step, debounced detection, the
@@ -209,7 +257,7 @@ impl Seed000Diagnoser {
         match self.params.detector {
             DetectorKind::Residual => (r.above, r.detected, r.f_norm_rad_s2, r.threshold_rad_s2),
             DetectorKind::Indicator => {
-                let (a, d) = self.indicator_step(d_ind, dt_s);
+                let (a, d) = self.ind_debounce.step(d_ind, &self.params, dt_s);
                 (a, d, d_ind, self.params.indicator_beta)
             }
         }
@@ -322,57 +370,6 @@ impl Seed000Diagnoser {
     }
 }
 
-/// A gyro detection on `g.axis` (axis 0 if none): bias or drift, with its magnitude.
-fn gyro_fault(mut out: Diagnosis, g: &GyroOut) -> Diagnosis {
-    let axis = g.axis.unwrap_or(0);
-    out.detected = true;
-    out.element = Some(Element::Gyro(axis));
-    out.gyro_bias_rad_s[axis] = g.bias_rad_s;
-    if g.is_drift {
-        out.class = Some(FaultClass::GyroDrift);
-        out.magnitude = g.drift_rad_s2;
-        out.flags = flags::GYRO | flags::GYRO_DRIFT;
-    } else {
-        out.class = Some(FaultClass::GyroBias);
-        out.magnitude = g.bias_rad_s;
-        out.flags = flags::GYRO | flags::GYRO_BIAS;
-    }
-    out
-}
-
-/// A gyro bias held by the rate-step test on `axis` (every axis's held bias reported).
-fn step_gyro_fault(mut out: Diagnosis, axis: usize, s: &GyroStepOut) -> Diagnosis {
-    let v = GyroVerdict {
-        axis,
-        bias_rad_s: s.bias_rad_s[axis],
-        fit: 1.0,
-    };
-    residual_gyro_fault(&mut out, &v);
-    out.detected = true;
-    out.gyro_bias_rad_s = s.bias_rad_s;
-    out
-}
-
-/// A gyro-bias verdict on `g.axis`: the isolator's gyro hypotheses, or the rate-step test's.
-fn residual_gyro_fault(out: &mut Diagnosis, g: &GyroVerdict) {
-    out.element = Some(Element::Gyro(g.axis));
-    out.class = Some(FaultClass::GyroBias);
-    out.flags = flags::GYRO | flags::GYRO_BIAS;
-    out.magnitude = g.bias_rad_s;
-    out.gyro_bias_rad_s[g.axis] = g.bias_rad_s;
-}
-
-fn surface_flags(class: FaultClass) -> u32 {
-    flags::ACTUATOR
-        | match class {
-            FaultClass::Stuck => flags::STUCK,
-            FaultClass::HardOver => flags::HARDOVER,
-            FaultClass::Float => flags::FLOAT,
-            FaultClass::LossOfEffectiveness => flags::LOSS_OF_EFFECTIVENESS,
-            _ => 0,
-        }
-}
-
 impl Diagnoser for Seed000Diagnoser {
     fn name(&self) -> &'static str {
         "seed000"
@@ -401,15 +398,16 @@ impl Diagnoser for Seed000Diagnoser {
             s.reset();
         }
         self.primed = false;
+        if let Some(cal) = &mut self.selfcal {
+            cal.reset_filter();
+        }
         self.detected_s = 0.0;
         self.declared = false;
         self.detected_before = false;
         self.other_fault_s = 0.0;
         self.since_reset_s = 0.0;
         self.in_excursion = false;
-        self.ind_above_s = 0.0;
-        self.ind_below_s = 0.0;
-        self.ind_detected = false;
+        self.ind_debounce = IndicatorDebounce::default();
     }
 
     fn step(&mut self, input: &DiagnosisInput, dt_s: f64) -> Diagnosis {
@@ -417,7 +415,7 @@ impl Diagnoser for Seed000Diagnoser {
         let y = input.gyro_rad_s;
         let u: SurfaceVec = input.surfaces_rad;
         let terms = ModelTerms::of(&self.model, &y, &u);
-        self.follow_signals(&est.fault_rad_s2, terms, dt_s);
+        self.follow_signals(&est.fault_rad_s2, terms, &y, &u, dt_s);
         self.since_reset_s += dt_s;
         let armed = self.since_reset_s >= self.params.arm_s - TIME_EPS_S;
         // The gyro-bias signature columns at the measured rate (isolator and rate-step test).
@@ -425,8 +423,9 @@ impl Diagnoser for Seed000Diagnoser {
         let judging = self.step_judging(armed);
         let step = self.step_test(&y, &u, &cols, judging, dt_s);
         if !armed {
-            // Not armed: follow the signals, decide nothing.
+            // Not armed: follow the signals, decide nothing, learn nothing.
             self.baseline = self.f_lp;
+            self.freeze(false, false, false, dt_s);
             return Diagnosis::default();
         }
         let (above, detected, residual_norm, threshold) = self.detect(est, dt_s);
@@ -462,6 +461,10 @@ impl Diagnoser for Seed000Diagnoser {
         self.isolator.set_gyro_columns(&cols);
         self.track_excursion(above || detected, &u, dt_s);
         let g = input.attitude_rad.map(|e| self.gyro.step(&y, &e, dt_s));
+        let gyro_quiet = g.is_none_or(|g| g.above.is_none() && !g.detected);
+        let quiet = !(above || detected) && gyro_quiet && step.axis().is_none();
+        let fault = declared || g.is_some_and(|g| g.detected) || step.axis().is_some();
+        self.freeze(armed, quiet, fault, dt_s);
 
         let mut out = Diagnosis {
             residual_norm,
