@@ -539,6 +539,33 @@ mod tests {
         assert!(e.scenarios().iter().all(|s| s.plant_perturbation == 0.2));
     }
 
+    /// The warm-up suites are their base suites with every fault run's onset and duration 60 s
+    /// later, and the same draws; a negative warm-up is refused by name.
+    #[test]
+    fn warm_up_suites_move_only_the_fault_onsets() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../arena/suites");
+        for (base, toml) in [("dev", DEV_TOML), ("eval", EVAL_TOML)] {
+            let b = Suite::from_toml_str(toml, base).unwrap();
+            let w = Suite::load(&root.join(format!("{base}_warm.toml"))).unwrap();
+            assert_eq!(w.warmup_s, 60.0);
+            let (sb, sw) = (b.scenarios(), w.scenarios());
+            assert_eq!(sb.len(), sw.len());
+            for (x, y) in sb.iter().zip(&sw) {
+                let shift = if x.kind.is_some() { 60.0 } else { 0.0 };
+                assert_eq!(y.duration_s, x.duration_s + shift);
+                assert!(x.kind.is_none() || y.onset_s == x.onset_s + 60.0);
+                assert_eq!((y.seed, y.kind, y.element), (x.seed, x.kind, x.element));
+                assert_eq!(y.plant_perturbation, x.plant_perturbation);
+            }
+        }
+        let bad = DEV_TOML.replace(
+            "calibration_s = 5.0",
+            "calibration_s = 5.0\nwarmup_s = -1.0",
+        );
+        let e = Suite::from_toml_str(&bad, "bad").unwrap_err().to_string();
+        assert!(e.contains("warmup_s"), "{e}");
+    }
+
     /// Every suite file in `arena/suites` (and its `ablation/` folder) parses and validates.
     #[test]
     fn every_suite_file_is_valid() {
