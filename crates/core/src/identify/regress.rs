@@ -52,24 +52,47 @@ pub fn mad_sigma(e: &[f64]) -> f64 {
     if a.is_empty() {
         return 0.0;
     }
-    a.sort_by(f64::total_cmp);
-    1.4826 * a[a.len() / 2]
+    let mid = a.len() / 2;
+    // The element a full sort would put at `mid` (exact order statistic, no full sort).
+    let (_, m, _) = a.select_nth_unstable_by(mid, f64::total_cmp);
+    1.4826 * *m
 }
 
-/// Solve the weighted normal equations; None when singular.
+/// The rows of X with every column divided by its scale, row-major (n × p).
+fn scaled_rows(x: &DMatrix<f64>, scale: &DVector<f64>) -> Vec<f64> {
+    let p = x.ncols();
+    let mut out = Vec::with_capacity(x.nrows() * p);
+    for k in 0..x.nrows() {
+        out.extend((0..p).map(|j| x[(k, j)] / scale[j]));
+    }
+    out
+}
+
+/// Solve the weighted normal equations of the scaled rows `xs` (row-major, p columns);
+/// None when singular.
 fn solve(
-    x: &DMatrix<f64>,
+    xs: &[f64],
+    p: usize,
     y: &DVector<f64>,
     w: &[f64],
     scale: &DVector<f64>,
 ) -> Option<(DVector<f64>, DMatrix<f64>)> {
-    let p = x.ncols();
     let mut a = DMatrix::<f64>::zeros(p, p);
     let mut b = DVector::<f64>::zeros(p);
-    for (k, wk) in w.iter().enumerate() {
-        let r = x.row(k).transpose().component_div(scale);
-        a += *wk * &r * r.transpose();
-        b += *wk * y[k] * &r;
+    // Σ w_k r_k r_kᵀ (its lower triangle, the only part the Cholesky factorisation reads) and
+    // Σ w_k y_k r_k over the scaled rows r_k, accumulated in place.
+    let mut wr = vec![0.0; p];
+    for ((&wk, r), &yk) in w.iter().zip(xs.chunks_exact(p)).zip(y.iter()) {
+        for (q, &rj) in wr.iter_mut().zip(r) {
+            *q = wk * rj;
+        }
+        let wy = wk * yk;
+        for j in 0..p {
+            for i in j..p {
+                a[(i, j)] += wr[i] * r[j];
+            }
+            b[j] += wy * r[j];
+        }
     }
     let inv = a.clone().cholesky()?.inverse();
     let th = &inv * b;
@@ -84,7 +107,8 @@ pub fn fit(x: &DMatrix<f64>, y: &DVector<f64>, huber_k: f64, iterations: usize) 
     }
     let scale = DVector::from_fn(p, |j, _| x.column(j).norm().max(1e-300));
     let mut w = vec![1.0; n];
-    let (mut th, mut inv) = solve(x, y, &w, &scale)?;
+    let xs = scaled_rows(x, &scale);
+    let (mut th, mut inv) = solve(&xs, p, y, &w, &scale)?;
     for _ in 0..iterations {
         let e = y - x * &th;
         let s = mad_sigma(e.as_slice());
@@ -99,7 +123,7 @@ pub fn fit(x: &DMatrix<f64>, y: &DVector<f64>, huber_k: f64, iterations: usize) 
                 huber_k * s / a
             };
         }
-        (th, inv) = solve(x, y, &w, &scale)?;
+        (th, inv) = solve(&xs, p, y, &w, &scale)?;
     }
     let e = y - x * &th;
     let sw: f64 = w.iter().sum();
