@@ -10,9 +10,12 @@
 //! where the allocation of a closed-loop flight would move them together (the paired surfaces
 //! of this airframe are always moved as pairs by the FTC's allocation, which is why a
 //! closed-loop flight cannot separate them). The SITL's real actuators (20 ms lag, 300 °/s
-//! rate limit) and gyro noise are on; doublet amplitudes stay where the rate limit is hardly
-//! reached (a step of ≤ 0.1 rad takes ≤ 19 ms at 300 °/s), since the identified servo model is
-//! a delay and a lag. Sampled at 50 Hz, a tlog's rate. Seeded: the same figures every run.
+//! rate limit) and gyro noise (0.003 rad/s) are on. Doublet amplitudes are 0.05-0.15 rad, so
+//! a reversal of up to 0.3 rad is rate-limited for up to 57 ms, which the identified servo
+//! model (a delay and a first-order lag) does not describe; it costs little (with the gyro
+//! noise off, every figure is within 0.35 %: the damping's 1-4 % shortfall is the noise in
+//! its regressor, errors in variables). Sampled at 50 Hz, a tlog's rate. Seeded: the same
+//! figures every run.
 
 use mavftc::airframe::Airframe;
 use mavftc::identify::{fit, IdentifyError, Options, Series, Template};
@@ -126,7 +129,7 @@ fn a_doublet_rich_sitl_flight_recovers_the_airframe_within_5_percent() {
     // pitching aircraft at constant airspeed), so a_z is collinear with the pitch rate and its
     // term is kept from the template, where it is 0 as in the truth; nothing else is kept.
     assert!(
-        id.kept.iter().all(|k| k.term == "a_z" || k.term == "a_y"),
+        id.kept.iter().all(|k| k.term == "a_z"),
         "terms kept from the template: {:?}",
         id.kept
     );
@@ -181,7 +184,7 @@ fn a_doublet_rich_sitl_flight_recovers_the_airframe_within_5_percent() {
         assert!(id.axes[i].r2_holdout > 0.9, "{:?}", id.axes[i]);
     }
     // The servo: the SITL's 20 ms lag (no transport delay beyond the log's sample-and-hold).
-    assert!(id.lag_s <= 0.05, "lag {}", id.lag_s);
+    assert!((0.01..=0.035).contains(&id.lag_s), "lag {}", id.lag_s);
 }
 
 #[test]

@@ -222,7 +222,8 @@ impl Seed000Diagnoser {
         };
         self.f_lp = match &mut self.selfcal {
             Some(cal) => {
-                cal.step(&self.f_raw_lp, y, u, a, dt_s);
+                // Learning happens later in the step (`freeze`), once this sample is judged.
+                cal.filter(y, u, a);
                 self.terms_lp.uncertainty = cal.band();
                 self.f_raw_lp - cal.correction()
             }
@@ -234,11 +235,13 @@ impl Seed000Diagnoser {
         }
     }
 
-    /// Whether the self-calibration may learn from the next sample ([`SelfCal::gate`]).
+    /// Whether the self-calibration may learn from this sample ([`SelfCal::gate`]), then its
+    /// update with this sample's raw low-passed f̂: a sample judged an excursion is not learnt.
     fn freeze(&mut self, armed: bool, quiet: bool, declared: bool, dt_s: f64) {
         let (c, recover_s) = (self.calibrating, self.params.recover_s);
         if let Some(s) = self.selfcal.as_mut() {
             s.gate(armed, c, quiet, declared, recover_s, dt_s);
+            s.update(&self.f_raw_lp, dt_s);
         }
     }
 

@@ -3,8 +3,9 @@
 //! detector judges what is left against an allowance the data supports.
 //!
 //! Inputs per step: the low-passed f̂ (rad/s², body FRD), the measured rates y (rad/s), the
-//! commanded deflections u (rad), `dt_s`, and whether learning is allowed ([`SelfCal::step`]:
-//! the caller's freeze). Outputs: the learnt correction `Θ φ` (rad/s² per axis) and its 1-σ
+//! commanded deflections u (rad), `dt_s`, and whether learning is allowed (the caller's freeze,
+//! [`SelfCal::gate`]; per sample: [`SelfCal::filter`], then the gate, then
+//! [`SelfCal::update`]). Outputs: the learnt correction `Θ φ` (rad/s² per axis) and its 1-σ
 //! band `sqrt(φᵀ P_i φ)` (rad/s² per axis), where
 //!
 //! ```text
@@ -30,7 +31,7 @@
 //!   only in the directions φ excites (the gain is P φ / (φᵀ P φ + R)), so no separate
 //!   excitation test is needed.
 //! - Measurement noise R_i: the mean square of the innovation, learnt with the detector's
-//!   `noise_tau_s`, starting at σ² (the disturbance bound). Samples of f̂ are correlated
+//!   `noise_tau_s`, starting at σ² (the disturbance bound), never below (0.01 σ)². Samples of f̂ are correlated
 //!   (turbulence over ~1 s), so P is optimistic by about √(correlation time / update
 //!   interval); the band's multiplier and the detector's learnt floor carry that.
 //! - Updates at most every `selfcal_update_s` (the low-passed f̂ is correlated over its filter
@@ -53,6 +54,10 @@ use nalgebra::{SMatrix, SVector};
 pub const N_REGRESSORS: usize = 3 + MAX_SURFACES + 1;
 type Phi = SVector<f64, N_REGRESSORS>;
 type Cov = SMatrix<f64, N_REGRESSORS, N_REGRESSORS>;
+
+/// The learnt innovation variance R is kept ≥ (this × σ)²: with noise-free data R would go to
+/// 0 and the covariance update lose its conditioning.
+pub const R_FLOOR_FRACTION: f64 = 0.01;
 
 /// The self-calibration's settings (from [`super::DiagnosisParams`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -191,45 +196,72 @@ impl SelfCal {
         phi
     }
 
-    /// One sample: low-pass φ with gain `a` (the detector's filter), and, when the gate allows
-    /// it and the update interval has passed, update every axis with the innovation of `f_lp`.
-    pub fn step(&mut self, f_lp: &Vec3, y: &Vec3, u: &SurfaceVec, a: f64, dt_s: f64) {
-        let learn = self.learn;
+    /// One sample's regressors: low-pass φ with gain `a` (the detector's filter). Call before
+    /// [`SelfCal::correction`] and [`SelfCal::band`] of the sample.
+    pub fn filter(&mut self, y: &Vec3, u: &SurfaceVec, a: f64) {
         let phi_now = self.regressors(y, u);
-        let phi = match &mut self.phi_lp {
-            Some(v) => {
-                *v += (phi_now - *v) * a;
-                *v
-            }
-            None => *self.phi_lp.insert(phi_now),
+        match &mut self.phi_lp {
+            Some(v) => *v += (phi_now - *v) * a,
+            None => self.phi_lp = Some(phi_now),
+        }
+    }
+
+    /// Learn from the sample's low-passed f̂ `f_lp` when the gate set by [`SelfCal::gate`]
+    /// for this very sample allows it and the update interval has passed. Call after the gate,
+    /// so the first sample of an excursion is not learnt. While learning is frozen the
+    /// interval restarts: a freeze never inflates the covariance (forgetting covers only time
+    /// in which the filter was learning). A non-finite innovation is skipped.
+    pub fn update(&mut self, f_lp: &Vec3, dt_s: f64) {
+        let Some(phi) = self.phi_lp else {
+            return;
         };
+        if !self.learn {
+            self.since_update_s = 0.0;
+            return;
+        }
         self.since_update_s += dt_s.max(0.0);
-        if !learn || self.since_update_s < self.p.update_s {
+        if self.since_update_s < self.p.update_s {
             return;
         }
         let gap = self.since_update_s;
         self.since_update_s = 0.0;
-        let lambda = (-gap / self.p.forgetting_s).exp();
+        let inv_lambda = (gap / self.p.forgetting_s).exp();
         let a_noise = 1.0 - (-gap / self.p.noise_tau_s).exp();
+        let r_floor = (R_FLOOR_FRACTION * self.p.sigma_rad_s2).powi(2);
         for i in 0..3 {
-            let cov = &mut self.cov[i];
             let innov = f_lp[i] - self.theta[i].dot(&phi);
+            if !innov.is_finite() {
+                continue;
+            }
+            let cov = &mut self.cov[i];
             let pphi = *cov * phi;
             let s = phi.dot(&pphi) + self.innov_ms[i];
             if s > 0.0 && s.is_finite() {
                 let gain = pphi / s;
                 self.theta[i] += gain * innov;
                 *cov -= gain * pphi.transpose();
-                // Forget (divide by λ) only while every variance is below its prior: an
-                // unexcited direction grows back to the prior and no further (no wind-up).
+                // Forget (divide by λ) only while every variance is below its prior, and by no
+                // more than brings the closest one to it: an unexcited direction grows back to
+                // the prior and no further (no wind-up).
                 let prior = &self.prior[i];
-                let below = (0..N_REGRESSORS).all(|k| prior[k] == 0.0 || cov[(k, k)] < prior[k]);
-                let scale = if below { 1.0 / lambda } else { 1.0 };
+                let mut scale = inv_lambda;
+                for k in (0..N_REGRESSORS).filter(|&k| prior[k] > 0.0) {
+                    let v = cov[(k, k)];
+                    scale = if v < prior[k] {
+                        scale.min(prior[k] / v.max(f64::MIN_POSITIVE))
+                    } else {
+                        1.0
+                    };
+                    if scale <= 1.0 {
+                        break;
+                    }
+                }
                 // Symmetric against rounding.
-                let sym = (*cov + cov.transpose()) * (0.5 * scale);
+                let sym = (*cov + cov.transpose()) * (0.5 * scale.max(1.0));
                 *cov = sym;
             }
             self.innov_ms[i] += (innov * innov - self.innov_ms[i]) * a_noise;
+            self.innov_ms[i] = self.innov_ms[i].max(r_floor);
         }
         self.updates += 1;
     }
@@ -312,8 +344,9 @@ mod tests {
             }
             let f = (m.damping_term(&y) * 0.1 + db * u) * scale
                 + Vec3::from_fn(|_, _| 0.02 * (rng.gen::<f64>() - 0.5));
+            cal.filter(&y, &u, 1.0);
             cal.gate(true, false, learn, false, 0.0, dt);
-            cal.step(&f, &y, &u, 1.0, dt);
+            cal.update(&f, dt);
         }
     }
 
@@ -350,18 +383,18 @@ mod tests {
         assert_eq!(cal.theta, theta);
         assert_eq!(cal.updates(), n);
         // Unexcited (φ = constant only) for 40 T_f: the rate and surface variances grow back
-        // until one reaches its prior, and none goes beyond it by more than one step's 1/λ.
+        // until one reaches its prior, and none goes beyond it.
         let (y, u) = (Vec3::zeros(), SurfaceVec::zeros());
-        let lambda = (-0.02f64 / 30.0).exp();
         cal.gate(true, false, true, false, 0.0, 0.02);
         for _ in 0..(1200.0 / 0.02) as usize {
-            cal.step(&Vec3::zeros(), &y, &u, 1.0, 0.02);
+            cal.filter(&y, &u, 1.0);
+            cal.update(&Vec3::zeros(), 0.02);
         }
         let mut most = 0f64;
         for k in 0..N_REGRESSORS - 1 {
             let (v, p0) = (cal.cov[0][(k, k)], prior[(k, k)]);
             if p0 > 0.0 {
-                assert!(v <= p0 / lambda * (1.0 + 1e-9), "{k}: {v} vs {p0}");
+                assert!(v <= p0 * (1.0 + 1e-9), "{k}: {v} vs {p0}");
                 most = most.max(v / p0);
             }
         }
@@ -385,9 +418,58 @@ mod tests {
             let y = Vec3::new((1.3 * t).sin(), 0.4 * (0.7 * t).cos(), 0.0);
             let mut u = SurfaceVec::zeros();
             u[0] = 0.1 * (0.9 * t).sin();
-            cal.step(&step, &y, &u, 1.0, dt);
+            cal.filter(&y, &u, 1.0);
+            cal.update(&step, dt);
         }
         let c = cal.correction();
         assert!(c[0].abs() < 0.15 * 0.5, "{c}");
+    }
+
+    /// A freeze of 10 T_f, then learning again: the first update after it forgets no more than
+    /// one update interval's worth (the freeze is not counted as forgetting time), so no
+    /// variance jumps above its prior and what was learnt is kept.
+    #[test]
+    fn a_long_freeze_does_not_inflate_the_covariance() {
+        let m = ControlModel::from_airframe(&Airframe::cao2019());
+        let mut cal = SelfCal::new(&m, params());
+        let prior = cal.prior;
+        fly(&mut cal, &m, 30.0, 1.0, true);
+        let before = cal.cov;
+        fly(&mut cal, &m, 300.0, 1.0, false);
+        assert_eq!(cal.cov, before);
+        fly(&mut cal, &m, 0.1, 1.0, true);
+        for i in 0..3 {
+            for k in 0..N_REGRESSORS {
+                let (v, v0, p0) = (cal.cov[i][(k, k)], before[i][(k, k)], prior[i][k]);
+                assert!(
+                    v <= p0 * (1.0 + 1e-9),
+                    "axis {i} term {k}: {v} above prior {p0}"
+                );
+                // One interval's forgetting is exp(0.02 / 30) − 1 ≈ 0.07 %; 0.1 s of learning
+                // only shrinks the rest.
+                assert!(
+                    v <= v0 * 1.01 + 1e-300,
+                    "axis {i} term {k}: {v} vs {v0} before"
+                );
+            }
+        }
+    }
+
+    /// A non-finite f̂ (a NaN from a bad sample) is skipped: nothing learnt turns NaN.
+    #[test]
+    fn a_non_finite_sample_is_skipped() {
+        let m = ControlModel::from_airframe(&Airframe::cao2019());
+        let mut cal = SelfCal::new(&m, params());
+        fly(&mut cal, &m, 5.0, 1.0, true);
+        let n = cal.updates();
+        let (y, u) = (Vec3::new(0.1, 0.0, 0.0), SurfaceVec::zeros());
+        for _ in 0..10 {
+            cal.filter(&y, &u, 1.0);
+            cal.update(&Vec3::new(f64::NAN, f64::INFINITY, 0.0), 0.02);
+        }
+        assert!(cal.updates() > n);
+        assert!(cal.theta.iter().all(|t| t.iter().all(|v| v.is_finite())));
+        assert!(cal.correction().iter().all(|v| v.is_finite()));
+        assert!(cal.innov_ms.iter().all(|v| v.is_finite()));
     }
 }
