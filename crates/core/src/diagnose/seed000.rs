@@ -195,9 +195,10 @@ impl Seed000Diagnoser {
     }
 
     /// Low-pass f̂ and the model terms (time constant `filter_tau_s`); the first sample after a
-    /// reset primes the filters and the baseline. With self-calibration, it learns from this
-    /// sample if allowed ([`Self::freeze`]); f̂_lp is the estimate less its correction, the
-    /// identified band replaced by its covariance band.
+    /// reset primes the filters and the baseline. With self-calibration, the regressors are
+    /// low-passed here and f̂_lp is the estimate less its correction, the identified band
+    /// replaced by its covariance band; learning from the sample comes later, in
+    /// [`Self::freeze`], once the sample is judged.
     fn follow_signals(
         &mut self,
         fault_rad_s2: &Vec3,

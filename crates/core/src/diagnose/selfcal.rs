@@ -26,8 +26,9 @@
 //! - Exponential forgetting, λ = exp(−Δt / T_f) per update (T_f = `selfcal_forgetting_s`):
 //!   θ_i is the weighted least-squares fit over a window of about T_f (the prior aside), so a
 //!   change of f̂ is followed with a time constant of about T_f whatever R is. P_i is divided
-//!   by λ only while every one of its variances is below its prior: a direction φ does not
-//!   excite grows back to the prior and no further (no wind-up), and a parameter is learnt
+//!   by λ only while every one of its variances is below its prior, and by no more than
+//!   brings the closest one to it; time frozen ([`SelfCal::gate`]) is not forgetting time: a
+//!   direction φ does not excite grows back to the prior and no further (no wind-up), and a parameter is learnt
 //!   only in the directions φ excites (the gain is P φ / (φᵀ P φ + R)), so no separate
 //!   excitation test is needed.
 //! - Measurement noise R_i: the mean square of the innovation, learnt with the detector's
