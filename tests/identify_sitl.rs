@@ -25,6 +25,15 @@ use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
 const SIM_DT_S: f64 = 0.002;
+
+/// A figure's variant from the environment (the README's other seeds and the noise-free
+/// run): `MAVFTC_IDENTIFY_SITL_SEED`, `MAVFTC_IDENTIFY_SITL_NOISE` (rad/s); unset = the test's.
+fn env_f64(name: &str, default: f64) -> f64 {
+    std::env::var(name)
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
 /// Log sample period (s): 50 Hz.
 const LOG_EVERY: usize = 10;
 
@@ -66,7 +75,7 @@ fn doublet_value(sched: &[(f64, f64, f64)], t: f64) -> f64 {
 /// Fly `secs` open loop; `excite` false holds every surface at trim (0 rad).
 fn fly(af: &Airframe, secs: f64, excite: bool, seed: u64) -> Series {
     let cfg = SimConfig {
-        gyro_noise_std_rad_s: 0.003,
+        gyro_noise_std_rad_s: env_f64("MAVFTC_IDENTIFY_SITL_NOISE", 0.003),
         seed,
         ..SimConfig::default()
     };
@@ -113,7 +122,8 @@ fn fly(af: &Airframe, secs: f64, excite: bool, seed: u64) -> Series {
 #[test]
 fn a_doublet_rich_sitl_flight_recovers_the_airframe_within_5_percent() {
     let (af, tpl) = truth();
-    let series = fly(&af, 300.0, true, 20261222);
+    let seed = env_f64("MAVFTC_IDENTIFY_SITL_SEED", 20261222.0) as u64;
+    let series = fly(&af, 300.0, true, seed);
     // Start from a wrong template (every control derivative 30 % low, damping halved): the fit
     // must not lean on it.
     let mut start = tpl.clone();
