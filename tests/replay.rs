@@ -312,8 +312,9 @@ fn d_the_channel_map_comes_from_a_parameter_file() {
 #[test]
 fn e_a_log_without_accelerometer_is_said_once_and_counted() {
     // The recorded ArduPlane flight (in the repository) carries the gyro only in ATTITUDE (no
-    // HIGHRES_IMU): the identified airframe's specific-force gains then see level flight, which
-    // the companion says once and counts; a log with HIGHRES_IMU counts none.
+    // HIGHRES_IMU): the identified airframe's specific-force gains then see the steady-flight
+    // estimate (`companion.steady_specific_force`), which the companion says once and counts; a
+    // log with HIGHRES_IMU counts none.
     let repo = env!("CARGO_MANIFEST_DIR");
     let af = format!("{repo}/airframes/arduplane-plane.identified.toml");
     let log = format!("{repo}/tests/arduplane/recorded/nominal_breeze_seed41.tlog");
@@ -326,18 +327,7 @@ fn e_a_log_without_accelerometer_is_said_once_and_counted() {
     let n = rep["counters"]["no_specific_force"].as_u64().unwrap();
     let samples = rep["counters"]["gyro_samples"].as_u64().unwrap();
     assert!(n > samples / 2, "{n} of {samples}");
-    let said = rep["events"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .filter(|e| {
-            e["text"]
-                .as_str()
-                .unwrap_or("")
-                .starts_with("FTC no accelerometer")
-        })
-        .count();
-    assert_eq!(said, 1, "{}", rep["events"]);
+    assert_eq!(no_accelerometer_said(&rep), 1, "{}", rep["events"]);
     let Some(d) = shared_logs() else { return };
     let o = mavftc()
         .arg("replay")
@@ -347,4 +337,39 @@ fn e_a_log_without_accelerometer_is_said_once_and_counted() {
         .unwrap();
     assert!(o.status.success());
     assert_eq!(json(&o.stdout)["counters"]["no_specific_force"], 0);
+}
+
+/// How many times the replay said "FTC no accelerometer …".
+fn no_accelerometer_said(rep: &serde_json::Value) -> usize {
+    rep["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|e| {
+            e["text"]
+                .as_str()
+                .unwrap_or("")
+                .starts_with("FTC no accelerometer")
+        })
+        .count()
+}
+
+#[test]
+fn f_an_airframe_identified_on_the_steady_flight_specific_force_needs_no_accelerometer() {
+    // `airframes/arduplane-plane.steady.toml` (`identify.steady_specific_force = true`) says
+    // `specific_force_source = "steady_flight"`: it is fed the estimate it was identified on,
+    // so the accelerometer-free log is not judged "without" anything, and nothing is said.
+    let repo = env!("CARGO_MANIFEST_DIR");
+    let af = format!("{repo}/airframes/arduplane-plane.steady.toml");
+    let text = std::fs::read_to_string(&af).unwrap();
+    assert!(text.contains("specific_force_source = \"steady_flight\""));
+    let log = format!("{repo}/tests/arduplane/recorded/nominal_breeze_seed41.tlog");
+    let o = mavftc()
+        .args(["replay", &log, "--airframe", &af, "--json"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rep = json(&o.stdout);
+    assert_eq!(rep["counters"]["no_specific_force"], 0);
+    assert_eq!(no_accelerometer_said(&rep), 0, "{}", rep["events"]);
 }

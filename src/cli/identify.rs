@@ -14,6 +14,7 @@
 //! a turbulent one. A log without enough excitation is refused with the message naming axis and manoeuvre.
 
 use anyhow::{bail, Context, Result};
+use mavftc::airframe::SpecificForceSource;
 use mavftc::identify::{self, IdentifyParams, Options, Template};
 use mavftc::link::identify_input::series_from_messages;
 use mavftc::link::tlog::{TlogMessage, TlogReader};
@@ -101,9 +102,12 @@ fn options(a: &IdentifyArgs) -> Result<Options> {
 pub(super) fn run(a: IdentifyArgs) -> Result<()> {
     let text = std::fs::read_to_string(&a.airframe)
         .with_context(|| format!("{}", a.airframe.display()))?;
-    let tpl =
+    let mut tpl =
         Template::from_toml_str(&text).with_context(|| format!("{}", a.airframe.display()))?;
     let opts = options(&a)?;
+    if opts.params.steady_specific_force {
+        tpl.normalised.specific_force_source = SpecificForceSource::SteadyFlight;
+    }
     if a.log.len() > 1 && opts.segment_s.is_some() {
         bail!("--segment applies to one log; give one log or no segment");
     }

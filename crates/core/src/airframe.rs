@@ -20,7 +20,7 @@
 
 pub mod normalised;
 
-pub use normalised::{Dimensional, Form, Normalised, NormalisedSigma};
+pub use normalised::{Dimensional, Form, Normalised, NormalisedSigma, SpecificForceSource};
 
 use crate::MAX_SURFACES;
 use serde::{Deserialize, Serialize};

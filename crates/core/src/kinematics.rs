@@ -1,6 +1,8 @@
 //! Attitude kinematics: Euler ZYX angles (roll φ, pitch θ, yaw ψ; rad) and body rates
 //! (rad/s, body FRD), seed 000 eq. 2, with its first time derivative; and the unit-quaternion
-//! propagation (body → NED) the simulator uses so that it has no Euler singularity.
+//! propagation (body → NED) the simulator uses so that it has no Euler singularity; and the
+//! specific force (m/s², body FRD) that steady flight along the body x axis implies, for links
+//! that send no accelerometer.
 
 use crate::Vec3;
 use nalgebra::UnitQuaternion;
@@ -74,6 +76,37 @@ pub fn propagate(q: &UnitQuaternion<f64>, rates_rad_s: &Vec3, dt_s: f64) -> Unit
     UnitQuaternion::new_normalize(q.into_inner() * dq)
 }
 
+/// Standard gravity (m/s²).
+pub const STANDARD_GRAVITY_M_S2: f64 = 9.80665;
+
+/// Specific force (m/s², body FRD: what an accelerometer at the centre of gravity reads) of a
+/// vehicle flying along its body x axis at `airspeed_m_s` with no wind gradient, at attitude
+/// `euler_rad` (ZYX; yaw unused) and body rates `rates_rad_s`:
+///
+/// ```text
+/// f = ω × (V, 0, 0) − R_nbᵀ (0, 0, g) = ( g sinθ,  rV − g sinφ cosθ,  −qV − g cosφ cosθ )
+/// ```
+///
+/// It assumes α = β = 0 and a steady velocity (no u̇, v̇, ẇ), so it holds the load factor of a
+/// turn or a pull-up (a level turn at bank φ: f = (0, 0, −g / cos φ)) but not the side force
+/// of a sideslip or a gust's vertical acceleration. The x component neglects thrust and drag.
+#[inline]
+pub fn steady_flight_specific_force(
+    euler_rad: &Vec3,
+    rates_rad_s: &Vec3,
+    airspeed_m_s: f64,
+) -> Vec3 {
+    let (sphi, cphi) = euler_rad[0].sin_cos();
+    let (sth, cth) = euler_rad[1].sin_cos();
+    let g = STANDARD_GRAVITY_M_S2;
+    let v = airspeed_m_s;
+    Vec3::new(
+        g * sth,
+        rates_rad_s[2] * v - g * sphi * cth,
+        -rates_rad_s[1] * v - g * cphi * cth,
+    )
+}
+
 /// Wrap an angle to (−π, π].
 #[inline]
 pub fn wrap_pi(a: f64) -> f64 {
@@ -89,6 +122,32 @@ pub fn wrap_pi(a: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn steady_flight_specific_force_of_level_flight_a_level_turn_and_a_climb() {
+        let g = STANDARD_GRAVITY_M_S2;
+        let v = 20.0;
+        let level = steady_flight_specific_force(&Vec3::zeros(), &Vec3::zeros(), v);
+        assert!((level - Vec3::new(0.0, 0.0, -g)).norm() < 1e-12);
+        // Coordinated level turn at 45° bank: ψ̇ = g tan φ / V, ω = ψ̇ (0, sin φ, cos φ).
+        let phi: f64 = 45f64.to_radians();
+        let psid = g * phi.tan() / v;
+        let e = Vec3::new(phi, 0.0, 1.0);
+        let w = body_rates_from_euler(&e, &Vec3::new(0.0, 0.0, psid));
+        let f = steady_flight_specific_force(&e, &w, v);
+        assert!(
+            f[1].abs() < 1e-12,
+            "a coordinated turn has no side force: {f}"
+        );
+        assert!(
+            (f[2] + g / phi.cos()).abs() < 1e-12,
+            "load factor 1/cos φ: {f}"
+        );
+        // Steady straight climb at 10°: gravity's share on x and z, nothing else.
+        let th: f64 = 10f64.to_radians();
+        let f = steady_flight_specific_force(&Vec3::new(0.0, th, 0.0), &Vec3::zeros(), v);
+        assert!((f - Vec3::new(g * th.sin(), 0.0, -g * th.cos())).norm() < 1e-12);
+    }
 
     #[test]
     fn euler_rates_round_trip() {

@@ -15,9 +15,17 @@
 //! log-minus-vehicle offset of the gyro messages). A sample is valid when armed and every input
 //! is present and in range; pwm → rad by [`ServoCalibration::us_to_rad`]. Density defaults to
 //! the template's ρ0 until a SCALED_PRESSURE arrives.
+//!
+//! Specific force: the IMU's accelerometer, unless the template's `specific_force_source` is
+//! `"steady_flight"`: then the steady-flight specific force of the last ATTITUDE (roll, pitch;
+//! `time_boot_ms`) at or before the sample, the sample's gyro and airspeed
+//! ([`mavftc_core::kinematics::steady_flight_specific_force`]), and a sample without an
+//! ATTITUDE is invalid.
 
 use crate::dialect::MavMessage;
+use mavftc_core::airframe::SpecificForceSource;
 use mavftc_core::identify::{Series, Template};
+use mavftc_core::kinematics::steady_flight_specific_force;
 use mavftc_core::Vec3;
 use mavlink_core::MavHeader;
 
@@ -38,6 +46,7 @@ struct Collected {
     scaled_imu: Vec<(u64, Vec3, Vec3)>,
     servo: Vec<(u64, [u16; 16])>,
     airspeed: Vec<(u64, f64)>,
+    attitude: Vec<(u64, Vec3)>,
     density: Vec<(u64, f64)>,
     armed: Vec<(u64, bool)>,
 }
@@ -63,6 +72,10 @@ fn collect<I: IntoIterator<Item = (u64, MavHeader, MavMessage)>>(msgs: I) -> Col
             MavMessage::SERVO_OUTPUT_RAW(m) if m.port == 0 => c
                 .servo
                 .push((m.time_usec as u64, crate::mapping::servo_channels(&m))),
+            MavMessage::ATTITUDE(m) => c.attitude.push((
+                m.time_boot_ms as u64 * 1000,
+                Vec3::new(m.roll as f64, m.pitch as f64, m.yaw as f64),
+            )),
             MavMessage::VFR_HUD(m) => {
                 if let Some(t) = vt(log_us, offset) {
                     c.airspeed.push((t, m.airspeed as f64));
@@ -121,6 +134,8 @@ where
     for v in [&mut c.airspeed, &mut c.density] {
         v.sort_by_key(|e| e.0);
     }
+    c.attitude.sort_by_key(|e| e.0);
+    let steady = template.normalised.specific_force_source == SpecificForceSource::SteadyFlight;
     c.servo.sort_by_key(|e| e.0);
     c.armed.sort_by_key(|e| e.0);
     let ns = template.surfaces.len();
@@ -129,8 +144,9 @@ where
         deflection_rad: vec![Vec::with_capacity(imu.len()); ns],
         ..Series::default()
     };
-    let (mut is, mut ia, mut id, mut iarm) = (0, 0, 0, 0);
+    let (mut is, mut ia, mut id, mut iarm, mut iatt) = (0, 0, 0, 0, 0);
     for (t, g, a) in imu {
+        let att = last_at(&c.attitude, &mut iatt, t);
         let pwm = last_at(&c.servo, &mut is, t);
         let v = last_at(&c.airspeed, &mut ia, t);
         let rho = last_at(&c.density, &mut id, t).unwrap_or(rho0);
@@ -144,6 +160,12 @@ where
             ok &= d.is_some();
             s.deflection_rad[j].push(d.unwrap_or(0.0));
         }
+        let a = if steady {
+            ok &= att.is_some();
+            steady_flight_specific_force(&att.unwrap_or_default(), &g, v.unwrap_or(0.0))
+        } else {
+            a
+        };
         ok &= g.iter().chain(a.iter()).all(|x| x.is_finite());
         s.time_s.push(t as f64 * 1e-6);
         s.gyro_rad_s.push(g);
@@ -153,4 +175,66 @@ where
         s.valid.push(ok);
     }
     Ok(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dialect as d;
+    use crate::mapping::air::vfr_hud;
+    use crate::mapping::telemetry::{attitude, highres_imu_with_accel, servo_output_raw};
+
+    const TEMPLATE: &str = include_str!("../../../airframes/arduplane-plane.toml");
+
+    fn armed() -> MavMessage {
+        MavMessage::HEARTBEAT(d::HEARTBEAT_DATA {
+            base_mode: d::MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED,
+            ..Default::default()
+        })
+    }
+
+    /// A banked, pitched flight at 20 m/s: the accelerometer reads something else than the
+    /// steady-flight estimate, and ATTITUDE starts only after the first gyro sample.
+    fn log() -> Vec<(u64, MavHeader, MavMessage)> {
+        let hdr = MavHeader {
+            system_id: 1,
+            component_id: 1,
+            sequence: 0,
+        };
+        let (e, w) = (Vec3::new(0.5, 0.1, 0.0), Vec3::new(0.02, 0.15, 0.25));
+        let mut out = vec![(0, hdr, armed())];
+        for k in 0..5u64 {
+            let t_us = 1_000_000 + k * 20_000;
+            let a = Vec3::new(0.3, 1.0, -11.0);
+            out.push((t_us, hdr, highres_imu_with_accel(t_us, &w, &a)));
+            out.push((t_us, hdr, servo_output_raw(t_us, &[1500; 16])));
+            out.push((t_us, hdr, vfr_hud(20.0, 0.0, 0.5)));
+            if k == 0 {
+                out.push((t_us, hdr, armed()));
+            } else {
+                out.push((t_us, hdr, attitude((t_us / 1000) as u32, &e, &w)));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn the_steady_flight_source_replaces_the_accelerometer_and_needs_an_attitude() {
+        let mut tpl = Template::from_toml_str(TEMPLATE).unwrap();
+        let measured = series_from_messages(log(), &tpl).unwrap();
+        assert!(measured.specific_force_m_s2.iter().all(|a| a[2] == -11.0));
+        tpl.normalised.specific_force_source = SpecificForceSource::SteadyFlight;
+        let steady = series_from_messages(log(), &tpl).unwrap();
+        let want = steady_flight_specific_force(
+            &Vec3::new(0.5, 0.1, 0.0),
+            &Vec3::new(0.02, 0.15, 0.25),
+            20.0,
+        );
+        // The first sample has no ATTITUDE yet: invalid in the steady form only.
+        assert!(measured.valid[0] && !steady.valid[0], "{:?}", steady.valid);
+        for k in 1..steady.len() {
+            assert!(steady.valid[k]);
+            assert!((steady.specific_force_m_s2[k] - want).norm() < 1e-5, "{k}");
+        }
+    }
 }

@@ -22,6 +22,10 @@
 //! `[Ixx, Iyy, Izz, Ixz]` (any common scale; only the ratios enter the gyroscopic term;
 //! absent = no gyroscopic term). `[normalised.sigma]` holds optional 1-σ uncertainties of
 //! the same shapes (≥ 0), carried for reporting; they do not enter the model.
+//! `specific_force_source` says which (a_y, a_z) K was identified on, and so which the
+//! companion must feed it: `"accelerometer"` (default: the IMU's reading) or
+//! `"steady_flight"` (`crate::kinematics::steady_flight_specific_force` from the attitude, the
+//! gyro and the airspeed: for links that send no accelerometer).
 //!
 //! Contract: exactly one form per file; a key of the other form is refused by name.
 
@@ -54,12 +58,33 @@ pub struct Normalised {
     /// K (rad/s² per m/s²), columns (a_y, a_z) of the body specific force; not scaled.
     #[serde(default)]
     pub specific_force_rad_s2_per_m_s2: [[f64; 2]; 3],
+    /// What (a_y, a_z) K multiplies (module doc).
+    #[serde(default, skip_serializing_if = "SpecificForceSource::is_accelerometer")]
+    pub specific_force_source: SpecificForceSource,
     /// `[Ixx, Iyy, Izz, Ixz]` (kg·m², any common scale) for the gyroscopic term.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub inertia_shape_kg_m2: Option<[f64; 4]>,
     /// 1-σ uncertainties, from identification.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sigma: Option<NormalisedSigma>,
+}
+
+/// Where the specific force K multiplies comes from (`specific_force_source`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SpecificForceSource {
+    /// The accelerometer (HIGHRES_IMU / SCALED_IMU), m/s², body FRD.
+    #[default]
+    Accelerometer,
+    /// The steady-flight specific force of the attitude, the gyro and the airspeed.
+    SteadyFlight,
+}
+
+impl SpecificForceSource {
+    /// True for the default (not written to a file).
+    pub fn is_accelerometer(&self) -> bool {
+        *self == SpecificForceSource::Accelerometer
+    }
 }
 
 /// `[normalised.sigma]`: 1-σ uncertainty of each coefficient (same units and shapes).
@@ -165,6 +190,7 @@ impl Airframe {
             rate_damping_per_s: std::array::from_fn(|i| std::array::from_fn(|j| damping[(i, j)])),
             constant_rad_s2: std::array::from_fn(|i| m.q()[i]),
             specific_force_rad_s2_per_m_s2: [[0.0; 2]; 3],
+            specific_force_source: SpecificForceSource::Accelerometer,
             inertia_shape_kg_m2: Some([
                 d.mass.ixx_kg_m2,
                 d.mass.iyy_kg_m2,

@@ -5,6 +5,7 @@
 //! with the same values to 6 significant digits.
 
 use super::{Identified, Template};
+use crate::airframe::SpecificForceSource;
 use std::fmt::Write;
 
 /// A number with 6 significant digits, always valid TOML (`1.0`, `-0.00123`, `1.5e-9`).
@@ -73,6 +74,12 @@ pub fn template_toml(t: &Template) -> String {
         "specific_force_rad_s2_per_m_s2 = {}   # per body (a_y, a_z) m/s^2; not scaled",
         mat(&n.specific_force_rad_s2_per_m_s2)
     );
+    if n.specific_force_source == SpecificForceSource::SteadyFlight {
+        let _ = writeln!(
+            o,
+            "specific_force_source = \"steady_flight\"   # (a_y, a_z) from attitude, gyro and airspeed, not the accelerometer"
+        );
+    }
     if let Some(i) = n.inertia_shape_kg_m2 {
         let _ = writeln!(
             o,

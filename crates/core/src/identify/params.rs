@@ -13,6 +13,8 @@ crate::param_set! {
     pub struct IdentifyParams in "identify"
         validate: [Self::check_ranges, Self::rules] -> ParamError
     {
+        steady_specific_force: bool = false, "bool", [0, 1],
+            "regress on the steady-flight specific force (g sinθ, rV − g sinφ cosθ, −qV − g cosφ cosθ) from ATTITUDE, the gyro and the airspeed instead of the accelerometer, and write specific_force_source = \"steady_flight\": an airframe for links that send no HIGHRES_IMU / SCALED_IMU";
         min_airspeed_fraction: f64 = 0.6, "-", [0.05, 2.0],
             "in-flight floor: samples with airspeed below this fraction of V0 are not used";
         window_half_s: f64 = 0.06, "s", [0.001, 2.0],

@@ -11,7 +11,7 @@
 //! surface, channels distinct; errors are [`IdentifyError::Template`] naming the key.
 
 use super::IdentifyError;
-use crate::airframe::ServoCalibration;
+use crate::airframe::{ServoCalibration, SpecificForceSource};
 use crate::{Mat3, Vec3};
 use serde::{Deserialize, Serialize};
 
@@ -36,6 +36,10 @@ pub struct Normalised {
     pub constant_rad_s2: [f64; 3],
     /// K (rad/s² per m/s²) per body specific force (a_y, a_z); not scaled.
     pub specific_force_rad_s2_per_m_s2: [[f64; 2]; 3],
+    /// What (a_y, a_z) is: the accelerometer's reading (default) or the steady-flight
+    /// specific force of the attitude, gyro and airspeed (`identify.steady_specific_force`).
+    #[serde(default, skip_serializing_if = "SpecificForceSource::is_accelerometer")]
+    pub specific_force_source: SpecificForceSource,
     /// [Ixx, Iyy, Izz, Ixz] (kg·m², any common scale): gyroscopic term −I⁻¹(x × I x).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub inertia_shape_kg_m2: Option<[f64; 4]>,

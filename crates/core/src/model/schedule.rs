@@ -30,7 +30,8 @@ use nalgebra::{Matrix3x2, Vector2};
 pub const AIRSPEED_FLOOR_M_S: f64 = 5.0;
 
 /// Body specific force (m/s², FRD) of steady level flight: the accelerometer reads −g on z.
-pub const LEVEL_FLIGHT_SPECIFIC_FORCE_M_S2: Vec3 = Vec3::new(0.0, 0.0, -9.80665);
+pub const LEVEL_FLIGHT_SPECIFIC_FORCE_M_S2: Vec3 =
+    Vec3::new(0.0, 0.0, -crate::kinematics::STANDARD_GRAVITY_M_S2);
 
 /// The measured flight condition the model is scheduled at.
 #[derive(Debug, Clone, Copy, PartialEq)]

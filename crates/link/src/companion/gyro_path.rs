@@ -21,6 +21,7 @@ use super::{Companion, Stage, Time};
 use crate::dialect::MavMessage;
 use crate::mapping::AutopilotKind;
 use mavftc_core::diagnose::supervisor::SupervisorState;
+use mavftc_core::kinematics::steady_flight_specific_force;
 use mavftc_core::model::FlightCondition;
 use mavftc_sitl::Vec3;
 
@@ -107,7 +108,7 @@ impl Companion {
     /// force, when `companion.airspeed_scheduling` is on and an airspeed has been received;
     /// else None (the model stays at its reference). Staleness is the phase gate's concern:
     /// while the airspeed is stale the gate is closed and nothing is judged.
-    fn air_condition(&self) -> Option<FlightCondition> {
+    fn air_condition(&self, y: &Vec3, attitude: Option<Vec3>) -> Option<FlightCondition> {
         if !self.airspeed_scheduling {
             return None;
         }
@@ -118,10 +119,25 @@ impl Companion {
             DensitySource::ScaledPressure => air.density_kg_m3,
             DensitySource::IsaSeaLevel => f64::NAN,
         };
+        let airspeed_m_s = air.airspeed_m_s?;
+        // No accelerometer: the steady-flight specific force from the attitude, the gyro and
+        // the airspeed where asked (`companion.steady_specific_force`), else none (the model's
+        // level flight).
+        // An airframe identified on that estimate is always fed it (else none: level flight).
+        let steady = || {
+            let e = attitude.filter(|_| self.uses_specific_force)?;
+            Some(steady_flight_specific_force(&e, y, airspeed_m_s))
+        };
+        let specific_force_m_s2 = if self.steady_source {
+            steady()
+        } else {
+            air.specific_force_m_s2
+                .or_else(|| steady().filter(|_| self.steady_specific_force))
+        };
         Some(FlightCondition {
-            airspeed_m_s: air.airspeed_m_s?,
+            airspeed_m_s,
             density_kg_m3,
-            specific_force_m_s2: air.specific_force_m_s2,
+            specific_force_m_s2,
         })
     }
 
@@ -178,14 +194,18 @@ impl Companion {
         t: Time,
         out: &mut Vec<MavMessage>,
     ) {
-        if let Some(c) = self.air_condition() {
+        if let Some(c) = self.air_condition(&y, aligned.attitude) {
             self.estimator.set_condition(&c);
             self.diagnoser.set_condition(&c);
-            if self.uses_specific_force && c.specific_force_m_s2.is_none() {
+            let no_accel = self.ingest.air_data().specific_force_m_s2.is_none();
+            if self.uses_specific_force && no_accel && !self.steady_source {
                 if self.no_specific_force == 0 {
-                    let text =
-                        "FTC no accelerometer with the gyro: model assumes level flight".into();
-                    self.say(t.now_s, 4, text, out);
+                    let text = if c.specific_force_m_s2.is_some() {
+                        "FTC no accelerometer with the gyro: model at steady-flight specific force"
+                    } else {
+                        "FTC no accelerometer with the gyro: model assumes level flight"
+                    };
+                    self.say(t.now_s, 4, text.into(), out);
                 }
                 self.no_specific_force += 1;
             }

@@ -185,6 +185,11 @@ pub struct Companion {
     /// The airframe's model has a specific-force gain (normalised `K` ≠ 0): it needs the
     /// accelerometer beside the gyro (HIGHRES_IMU / SCALED_IMU).
     uses_specific_force: bool,
+    /// `companion.steady_specific_force`.
+    steady_specific_force: bool,
+    /// The airframe's K was identified on the steady-flight specific force
+    /// (`specific_force_source = "steady_flight"`): it is fed that, accelerometer or not.
+    steady_source: bool,
     /// Samples judged without it (see [`Counters::no_specific_force`]).
     no_specific_force: u64,
     /// The latest results of the stages, for the periodic reports.
@@ -198,6 +203,9 @@ impl Companion {
                 .as_flattened()
                 .iter()
                 .any(|k| *k != 0.0)
+        });
+        let steady_source = airframe.normalised.as_ref().is_some_and(|n| {
+            n.specific_force_source == mavftc_core::airframe::SpecificForceSource::SteadyFlight
         });
         Ok(Self {
             mode,
@@ -219,6 +227,8 @@ impl Companion {
             gyro_check_autopilot_attitude: cfg.companion.gyro_check_autopilot_attitude,
             yaw_loop_external: cfg.companion.yaw_loop_external,
             uses_specific_force,
+            steady_specific_force: cfg.companion.steady_specific_force,
+            steady_source,
             no_specific_force: 0,
             latest: Snapshot::default(),
         })
