@@ -40,11 +40,9 @@ fn mat<const N: usize>(m: &[[f64; N]; 3]) -> String {
     )
 }
 
-/// The normalised airframe TOML of `t`.
-pub fn template_toml(t: &Template) -> String {
-    let n = &t.normalised;
-    let mut o = String::new();
-    let _ = writeln!(o, "name = {:?}\n\n[normalised]", t.name);
+/// The `[normalised]` section (and `[normalised.sigma]`) of `n`, appended to `o`.
+fn normalised_toml(o: &mut String, n: &super::template::Normalised) {
+    let _ = writeln!(o, "[normalised]");
     let _ = writeln!(
         o,
         "reference_airspeed_m_s = {}",
@@ -100,6 +98,13 @@ pub fn template_toml(t: &Template) -> String {
             mat(&s.specific_force_rad_s2_per_m_s2)
         );
     }
+}
+
+/// The normalised airframe TOML of `t`.
+pub fn template_toml(t: &Template) -> String {
+    let mut o = String::new();
+    let _ = writeln!(o, "name = {:?}\n", t.name);
+    normalised_toml(&mut o, &t.normalised);
     for s in &t.surfaces {
         let c = &s.servo;
         let _ = writeln!(o, "\n[[surface]]\nname = {:?}", s.name);

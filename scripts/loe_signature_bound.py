@@ -1,0 +1,81 @@
+#!/usr/bin/env python3
+"""How large an effectiveness loss's signature is against the detector's floor, per arena run.
+
+Usage: loe_signature_bound.py SUITE.toml [--set k=v ...] [--window S]
+
+For every `loe` and `float` fault run of the suite (its runs.csv from `mavftc bench --suite
+SUITE --methods rbf --out DIR`, run first), the run is traced (`--trace RUN`) and the fault's
+own moment is computed from the trace: s(t) = (1 − η) B_j δ_j(t) (rad/s², body FRD; float:
+η = 0), B_j the shipped seed-000 airframe's column at its reference flight condition, δ_j the
+surface position the diagnoser sees (`u{j}_rad`). Printed per category: how many runs have
+max‖s‖ over [onset, onset + window] above the threshold the detector had just before the
+onset (mean over the 2 s before it) — an upper bound on what any detector judging ‖f̂‖
+pointwise against that floor can see, whatever its delay — and the medians of both.
+Deterministic (the suite's seeds). Needs numpy (the project's .venv has it).
+"""
+import argparse
+import csv
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def b_matrix() -> np.ndarray:
+    af = tomllib.loads((REPO / "sitl/airframes/cao2019.toml").read_text())
+    m, g, f = af["mass"], af["geometry"], af["flight"]
+    qbar = 0.5 * f["air_density_kg_m3"] * f["airspeed_m_s"] ** 2
+    s, b, c = g["wing_area_m2"], g["wing_span_m"], g["mean_chord_m"]
+    inertia = np.array([[m["ixx_kg_m2"], 0, m["ixz_kg_m2"]], [0, m["iyy_kg_m2"], 0],
+                        [m["ixz_kg_m2"], 0, m["izz_kg_m2"]]])
+    cols = []
+    for srf in af["surface"]:
+        mom = qbar * s * np.array([b * srf["cl_per_rad"], c * srf["cm_per_rad"], b * srf["cn_per_rad"]])
+        cols.append(np.linalg.solve(inertia, mom))
+    return np.array(cols).T
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("suite")
+    ap.add_argument("--set", action="append", default=[])
+    ap.add_argument("--window", type=float, default=2.0)
+    ap.add_argument("--bin", default=str(REPO / "target/release/mavftc"))
+    ap.add_argument("--out", default="/tmp/loe_signature_bound")
+    a = ap.parse_args()
+    sets = sum((["--set", s] for s in a.set), [])
+    base = [a.bin, "bench", "--suite", a.suite, "--methods", "rbf", "--out", a.out] + sets
+    subprocess.run(base, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    B = b_matrix()
+    rows = [r for r in csv.DictReader(open(Path(a.out) / "runs.csv")) if r["kind"] in ("loe", "float")]
+    stats = {}
+    for r in rows:
+        run, j, on = r["run"], int(r["element"]), float(r["onset_s"])
+        eta = 1.0 - float(r["magnitude"]) if r["kind"] == "loe" else 0.0
+        subprocess.run(base + ["--trace", run], check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        d = np.genfromtxt(Path(a.out) / f"trace_{run}_rbf.csv", delimiter=",", names=True)
+        t = d["t_s"]
+        after = (t >= on) & (t < on + a.window)
+        before = (t >= on - 2.0) & (t < on)
+        sig = (1.0 - eta) * np.abs(d[f"u{j}_rad"][after])[:, None] * np.linalg.norm(B[:, j])
+        peak = float(sig.max()) if sig.size else 0.0
+        thr = d["threshold"][before]
+        floor = float(np.mean(thr[np.isfinite(thr)])) if np.isfinite(thr).any() else float("inf")
+        cat = r["kind"] if r["kind"] == "float" else ("loe50" if float(r["magnitude"]) >= 0.5 else "loe20")
+        stats.setdefault(cat, []).append((peak, floor, r["detected"] == "1"))
+    print(f"suite {a.suite}, window {a.window} s after onset; |B_j| from sitl/airframes/cao2019.toml")
+    print("category  runs  signature>floor  detected  median peak signature  median floor (rad/s^2)")
+    for cat, v in sorted(stats.items()):
+        peak = np.array([x[0] for x in v])
+        floor = np.array([x[1] for x in v])
+        print(f"{cat:8s}  {len(v):4d}  {int((peak > floor).sum()):15d}  {sum(x[2] for x in v):8d}"
+              f"  {np.median(peak):21.3f}  {np.median(floor):10.3f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
