@@ -7,10 +7,15 @@ For every `loe` and `float` fault run of the suite (its runs.csv from `mavftc be
 SUITE --methods rbf --out DIR`, run first), the run is traced (`--trace RUN`) and the fault's
 own moment is computed from the trace: s(t) = (1 − η) B_j δ_j(t) (rad/s², body FRD; float:
 η = 0), B_j the shipped seed-000 airframe's column at its reference flight condition, δ_j the
-surface position the diagnoser sees (`u{j}_rad`). Printed per category: how many runs have
-max‖s‖ over [onset, onset + window] above the threshold the detector had just before the
-onset (mean over the 2 s before it) — an upper bound on what any detector judging ‖f̂‖
-pointwise against that floor can see, whatever its delay — and the medians of both.
+surface position the diagnoser sees (`u{j}_rad`). An alarm needs ‖f̂‖ above the threshold, and
+‖f̂‖ ≤ ‖f̂_nominal‖ + ‖s‖, so a run can only be detected where ‖s‖ exceeds the headroom
+threshold − ‖f̂‖ the detector had; the headroom is taken as the 5th percentile of
+`threshold − f_norm` over the 2 s before the onset (nominal flight, its smaller values). Printed
+per category: how many runs have max‖s‖ over [onset, onset + window] above that headroom — an
+upper bound on what a detector judging ‖f̂‖ pointwise against that floor can see, whatever its
+delay, as long as the headroom after the onset is like the one before —, how many were
+detected, and the medians of the peak signature, the headroom and the floor (the mean
+threshold over the same 2 s).
 Deterministic (the suite's seeds). Needs numpy (the project's .venv has it).
 """
 import argparse
@@ -63,17 +68,20 @@ def main() -> int:
         before = (t >= on - 2.0) & (t < on)
         sig = (1.0 - eta) * np.abs(d[f"u{j}_rad"][after])[:, None] * np.linalg.norm(B[:, j])
         peak = float(sig.max()) if sig.size else 0.0
-        thr = d["threshold"][before]
-        floor = float(np.mean(thr[np.isfinite(thr)])) if np.isfinite(thr).any() else float("inf")
+        thr, fn = d["threshold"][before], d["f_norm"][before]
+        ok = np.isfinite(thr) & np.isfinite(fn)
+        floor = float(np.mean(thr[ok])) if ok.any() else float("inf")
+        head = float(np.percentile((thr - fn)[ok], 5)) if ok.any() else float("inf")
         cat = r["kind"] if r["kind"] == "float" else ("loe50" if float(r["magnitude"]) >= 0.5 else "loe20")
-        stats.setdefault(cat, []).append((peak, floor, r["detected"] == "1"))
+        stats.setdefault(cat, []).append((peak, floor, r["detected"] == "1", head))
     print(f"suite {a.suite}, window {a.window} s after onset; |B_j| from sitl/airframes/cao2019.toml")
-    print("category  runs  signature>floor  detected  median peak signature  median floor (rad/s^2)")
+    print("category  runs  signature>headroom  detected  median: peak signature  headroom  floor (rad/s^2)")
     for cat, v in sorted(stats.items()):
         peak = np.array([x[0] for x in v])
         floor = np.array([x[1] for x in v])
-        print(f"{cat:8s}  {len(v):4d}  {int((peak > floor).sum()):15d}  {sum(x[2] for x in v):8d}"
-              f"  {np.median(peak):21.3f}  {np.median(floor):10.3f}")
+        head = np.array([x[3] for x in v])
+        print(f"{cat:8s}  {len(v):4d}  {int((peak > head).sum()):18d}  {sum(x[2] for x in v):8d}"
+              f"  {np.median(peak):22.3f}  {np.median(head):8.3f}  {np.median(floor):5.3f}")
     return 0
 
 

@@ -135,7 +135,7 @@ fn a_doublet_rich_sitl_flight_recovers_the_airframe_within_5_percent() {
     }
     let id = fit(&series, &start, &Options::default()).expect("excited flight");
     eprintln!("{}", id.table());
-    // The SITL's accelerometer reads a_z ≈ −g + V q in level flight (the kinematics of a
+    // The SITL's accelerometer reads a_z ≈ −g − V q in level flight (the kinematics of a
     // pitching aircraft at constant airspeed), so a_z is collinear with the pitch rate and its
     // term is kept from the template, where it is 0 as in the truth; nothing else is kept.
     assert!(

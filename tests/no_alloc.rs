@@ -197,6 +197,8 @@ fn scheduling_does_not_allocate() {
             airspeed_m_s: 20.0 + 5.0 * (0.3 * t).sin(),
             density_kg_m3: 1.2,
             specific_force_m_s2: (k % 2 == 0).then(|| Vec3::new(0.1, 0.2, -9.8)),
+            // Every fourth sample without an accelerometer but with an attitude.
+            steady_attitude_rad: (k % 4 == 1).then(|| Vec3::new(0.3, 0.05, 1.0)),
         };
         let m = model.scheduled(&c);
         rbf.set_condition(&c);

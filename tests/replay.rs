@@ -339,18 +339,13 @@ fn e_a_log_without_accelerometer_is_said_once_and_counted() {
     assert_eq!(json(&o.stdout)["counters"]["no_specific_force"], 0);
 }
 
-/// How many times the replay said "FTC no accelerometer …".
+/// How many times the replay said "FTC no accel…" (the fallback of the specific force).
 fn no_accelerometer_said(rep: &serde_json::Value) -> usize {
     rep["events"]
         .as_array()
         .unwrap()
         .iter()
-        .filter(|e| {
-            e["text"]
-                .as_str()
-                .unwrap_or("")
-                .starts_with("FTC no accelerometer")
-        })
+        .filter(|e| e["text"].as_str().unwrap_or("").starts_with("FTC no accel"))
         .count()
 }
 

@@ -125,7 +125,7 @@ mavftc_core::param_set! {
         airspeed_scheduling: bool = true, "bool", [0, 1],
             "schedule the observer's and diagnoser's model at the autopilot's VFR_HUD airspeed, the air density (SCALED_PRESSURE, else ISA sea level) and the sample's specific force: damping ∝ ρV, control and constant moments ∝ ρV² about the airframe's reference V0, ρ0 (off: the model stays at V0, ρ0)";
         steady_specific_force: bool = true, "bool", [0, 1],
-            "with a model that needs the accelerometer (a specific-force term) and a link that sends none (no HIGHRES_IMU / SCALED_IMU), judge at the specific force of steady flight along the body x axis, (g sinθ, rV − g sinφ cosθ, −qV − g cosφ cosθ) from ATTITUDE, the gyro and the VFR_HUD airspeed: a turn's load factor, not a sideslip's side force (off: level flight, (0, 0, −g))";
+            "with a model that needs the accelerometer (a specific-force term) and a link that sends none (no HIGHRES_IMU / SCALED_IMU), judge at the specific force of steady flight along the body x axis, (g sinθ, rV − g sinφ cosθ, −qV − g cosφ cosθ) from ATTITUDE, the gyro and the VFR_HUD airspeed: a turn's load factor, not a sideslip's side force (off: level flight, (0, 0, −g)); with airspeed_scheduling off the model stays at its reference, level flight";
         floor: FloorMode = FloorMode::Auto, "-", [0, 2],
             "diagnoser floor: \"fixed\" ([diagnosis] as given), \"adaptive\" (diagnosis.noise_adapt on, the settling of the flight-phase gate as its calibration, and the servo-lag allowance below) or \"auto\" (adaptive beside ArduPilot/PX4, fixed beside the built-in SITL)";
         servo_lag_uncertainty_s: f64 = 0.05, "s", [0, 1],

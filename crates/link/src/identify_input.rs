@@ -19,8 +19,11 @@
 //! Specific force: the IMU's accelerometer, unless the template's `specific_force_source` is
 //! `"steady_flight"`: then the steady-flight specific force of the last ATTITUDE (roll, pitch;
 //! `time_boot_ms`) at or before the sample, the sample's gyro and airspeed
-//! ([`mavftc_core::kinematics::steady_flight_specific_force`]), and a sample without an
-//! ATTITUDE is invalid.
+//! ([`mavftc_core::kinematics::steady_flight_specific_force`]); a sample without an ATTITUDE
+//! of at most 0.2 s before it is invalid. The gyro still comes from HIGHRES_IMU or SCALED_IMU:
+//! a log of the accelerometer-free link itself (ATTITUDE's rates only) cannot be identified, so
+//! identify on a flight of the same aircraft whose log has them (a tlog with IMU streams, or
+//! its DataFlash `.BIN`).
 
 use crate::dialect::MavMessage;
 use mavftc_core::airframe::SpecificForceSource;
@@ -40,13 +43,18 @@ pub enum InputError {
 
 const R_AIR: f64 = 287.05;
 
+/// Oldest ATTITUDE (µs before the gyro sample) the steady-flight specific force is built from:
+/// two periods of a 10 Hz stream; an older one leaves the sample invalid.
+const ATTITUDE_MAX_AGE_US: u64 = 200_000;
+
 #[derive(Default)]
 struct Collected {
     imu: Vec<(u64, Vec3, Vec3)>,
     scaled_imu: Vec<(u64, Vec3, Vec3)>,
     servo: Vec<(u64, [u16; 16])>,
     airspeed: Vec<(u64, f64)>,
-    attitude: Vec<(u64, Vec3)>,
+    /// (vehicle µs, (its own µs, Euler ZYX rad)): the time twice, so that its age is known.
+    attitude: Vec<(u64, (u64, Vec3))>,
     density: Vec<(u64, f64)>,
     armed: Vec<(u64, bool)>,
 }
@@ -72,10 +80,13 @@ fn collect<I: IntoIterator<Item = (u64, MavHeader, MavMessage)>>(msgs: I) -> Col
             MavMessage::SERVO_OUTPUT_RAW(m) if m.port == 0 => c
                 .servo
                 .push((m.time_usec as u64, crate::mapping::servo_channels(&m))),
-            MavMessage::ATTITUDE(m) => c.attitude.push((
-                m.time_boot_ms as u64 * 1000,
-                Vec3::new(m.roll as f64, m.pitch as f64, m.yaw as f64),
-            )),
+            MavMessage::ATTITUDE(m) => {
+                let t = m.time_boot_ms as u64 * 1000;
+                c.attitude.push((
+                    t,
+                    (t, Vec3::new(m.roll as f64, m.pitch as f64, m.yaw as f64)),
+                ));
+            }
             MavMessage::VFR_HUD(m) => {
                 if let Some(t) = vt(log_us, offset) {
                     c.airspeed.push((t, m.airspeed as f64));
@@ -146,7 +157,10 @@ where
     };
     let (mut is, mut ia, mut id, mut iarm, mut iatt) = (0, 0, 0, 0, 0);
     for (t, g, a) in imu {
-        let att = last_at(&c.attitude, &mut iatt, t);
+        // The attitude the sample is paired with: the last, if at most ATTITUDE_MAX_AGE_US old.
+        let att = last_at(&c.attitude, &mut iatt, t)
+            .filter(|(ta, _)| t.saturating_sub(*ta) <= ATTITUDE_MAX_AGE_US)
+            .map(|(_, e)| e);
         let pwm = last_at(&c.servo, &mut is, t);
         let v = last_at(&c.airspeed, &mut ia, t);
         let rho = last_at(&c.density, &mut id, t).unwrap_or(rho0);

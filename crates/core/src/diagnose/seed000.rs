@@ -546,6 +546,7 @@ mod tests {
                 airspeed_m_s: 12.0,
                 density_kg_m3: 1.29,
                 specific_force_m_s2: None,
+                steady_attitude_rad: None,
             };
             let m = m.scheduled(&c);
             d.set_condition(&c);

@@ -14,7 +14,7 @@ crate::param_set! {
         validate: [Self::check_ranges, Self::rules] -> ParamError
     {
         steady_specific_force: bool = false, "bool", [0, 1],
-            "regress on the steady-flight specific force (g sinθ, rV − g sinφ cosθ, −qV − g cosφ cosθ) from ATTITUDE, the gyro and the airspeed instead of the accelerometer, and write specific_force_source = \"steady_flight\": an airframe for links that send no HIGHRES_IMU / SCALED_IMU";
+            "regress on the steady-flight specific force (g sinθ, rV − g sinφ cosθ, −qV − g cosφ cosθ) from ATTITUDE, the gyro and the airspeed instead of the accelerometer, and write specific_force_source = \"steady_flight\": an airframe for links that send no HIGHRES_IMU / SCALED_IMU (the log identified must still have them, for the gyro); a template that already says steady_flight is identified that way either way";
         min_airspeed_fraction: f64 = 0.6, "-", [0.05, 2.0],
             "in-flight floor: samples with airspeed below this fraction of V0 are not used";
         window_half_s: f64 = 0.06, "s", [0.001, 2.0],

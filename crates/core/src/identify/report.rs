@@ -180,7 +180,13 @@ fn axis_fit(
 
 /// Name, sigmas, delay and lag of the identified airframe.
 fn finish(af: &mut Template, tpl: &Template, sig: NormalisedSigma, ssig: &[[f64; 3]], sv: Servo) {
-    af.name = format!("{} (identified)", tpl.name.trim_end_matches(" (template)"));
+    let how = match tpl.normalised.specific_force_source {
+        crate::airframe::SpecificForceSource::Accelerometer => "identified",
+        crate::airframe::SpecificForceSource::SteadyFlight => {
+            "identified, steady-flight specific force"
+        }
+    };
+    af.name = format!("{} ({how})", tpl.name.trim_end_matches(" (template)"));
     af.normalised.sigma = Some(sig);
     for (k, srf) in af.surfaces.iter_mut().enumerate() {
         srf.sigma_accel_rad_s2_per_rad = Some(ssig[k]);

@@ -9,7 +9,8 @@
 //! ```text
 //! rate damping I⁻¹D        × ρV / (ρ0 V0)     (C_lp b/2V …: moment ∝ q̄ · 1/V)
 //! B, constant moments      × ρV² / (ρ0 V0²)   (dynamic pressure)
-//! K (a_y, a_z)             not scaled, evaluated at the measured specific force
+//! K (a_y, a_z)             not scaled, evaluated at the measured specific force, or at the
+//!                          steady-flight one of `steady_attitude_rad` (below)
 //! gyroscopic −I⁻¹(x × I x) not scaled
 //! 1-σ uncertainties        with their terms (`super::sigma`)
 //! ```
@@ -18,11 +19,18 @@
 //! does not compound and scheduling at (V0, ρ0) returns the reference model exactly. V is
 //! clamped below at [`AIRSPEED_FLOOR_M_S`] (a reading near stall or on the ground must not
 //! shrink the model to nothing); a non-finite or negative V, or a non-finite or
-//! non-positive ρ, is replaced by the reference value. Without a specific force the level-flight value
+//! non-positive ρ, is replaced by the reference value. Without a measured specific force but
+//! with `steady_attitude_rad` (Euler ZYX, rad), K is fed the steady-flight specific force
+//! [`crate::kinematics::steady_flight_specific_force`] at that attitude and the (clamped) V:
+//! its gravity part enters the constant term and its rate part, (a_y, a_z) ∋ (rV, −qV),
+//! enters the rate damping as `K [[0, 0, V], [0, −V, 0]]`, so that every rate Jacobian of the
+//! model (a gyro bias's signature, the self-calibration's regressors) holds it; the 1-σ band
+//! of K is taken at the gravity part. With neither, the level-flight value
 //! [`LEVEL_FLIGHT_SPECIFIC_FORCE_M_S2`] is used (the same as the unscheduled model). A model
 //! without a reference (the rate-loop model) is returned unchanged.
 
 use super::ControlModel;
+use crate::kinematics::steady_flight_specific_force;
 use crate::{Effectiveness, Mat3, Vec3};
 use nalgebra::{Matrix3x2, Vector2};
 
@@ -42,6 +50,9 @@ pub struct FlightCondition {
     pub density_kg_m3: f64,
     /// Body specific force (m/s², FRD) as an accelerometer measures it, if known.
     pub specific_force_m_s2: Option<Vec3>,
+    /// Without a measured specific force: the attitude (Euler ZYX, rad) whose steady-flight
+    /// specific force K is fed (module doc); `None`: level flight.
+    pub steady_attitude_rad: Option<Vec3>,
 }
 
 /// The unscheduled (reference) matrices of a model and its reference condition.
@@ -90,6 +101,7 @@ impl FlightCondition {
             airspeed_m_s: r.airspeed_m_s,
             density_kg_m3: r.density_kg_m3,
             specific_force_m_s2: None,
+            steady_attitude_rad: None,
         })
     }
 }
@@ -113,12 +125,24 @@ impl ControlModel {
         };
         let k_damping = (rho * v) / (r.density_kg_m3 * r.airspeed_m_s);
         let k_qbar = (rho * v * v) / (r.density_kg_m3 * r.airspeed_m_s * r.airspeed_m_s);
-        let a = c
+        let measured = c
             .specific_force_m_s2
-            .filter(|a| a.iter().all(|x| x.is_finite()))
-            .unwrap_or(LEVEL_FLIGHT_SPECIFIC_FORCE_M_S2);
+            .filter(|a| a.iter().all(|x| x.is_finite()));
+        let steady = c
+            .steady_attitude_rad
+            .filter(|e| measured.is_none() && e.iter().all(|x| x.is_finite()));
+        let (a, rate_part) = match (measured, steady) {
+            (Some(a), _) => (a, Mat3::zeros()),
+            (None, Some(e)) => {
+                // K (a_y, a_z) with a = gravity part + (·, rV, −qV): the latter is K J y.
+                let gravity = steady_flight_specific_force(&e, &Vec3::zeros(), v);
+                let j = nalgebra::Matrix2x3::new(0.0, 0.0, v, 0.0, -v, 0.0);
+                (gravity, self.inertia * (r.specific_force * j))
+            }
+            (None, None) => (LEVEL_FLIGHT_SPECIFIC_FORCE_M_S2, Mat3::zeros()),
+        };
         Self {
-            damping: r.damping * k_damping,
+            damping: r.damping * k_damping + rate_part,
             b: r.b * k_qbar,
             q: r.q_aero * k_qbar + specific_force_term(&r.specific_force, &a),
             sigma: r.sigma.map(|s| s.scheduled(k_damping, k_qbar, &a)),
@@ -143,6 +167,7 @@ mod tests {
             airspeed_m_s: v,
             density_kg_m3: rho,
             specific_force_m_s2: None,
+            steady_attitude_rad: None,
         }
     }
 
@@ -279,5 +304,41 @@ mod tests {
         // The normalised damping is the file's matrix (no gyroscopic part at x = 0).
         assert!((m.a(&Vec3::zeros())[(0, 2)] - 1.0).abs() < 1e-15);
         assert_eq!(m.b()[(0, 0)], 60.0);
+    }
+
+    #[test]
+    fn the_steady_flight_specific_force_is_the_measured_one_of_that_flight_and_moves_the_damping() {
+        // At any rate x, the model scheduled at an attitude's steady-flight specific force
+        // equals the model scheduled at that force as if measured; its rate part is damping.
+        let text = crate::airframe::normalised::tests::NORMALISED_TOML;
+        let af = Airframe::from_toml_str(text, std::path::Path::new("n.toml")).unwrap();
+        let m = ControlModel::from_airframe(&af);
+        let e = Vec3::new(0.6, -0.15, 2.0);
+        let v = 21.0;
+        let steady = m.scheduled(&FlightCondition {
+            steady_attitude_rad: Some(e),
+            ..at(v, 1.1)
+        });
+        let u = SurfaceVec::from_element(0.05);
+        for x in probes() {
+            let f = steady_flight_specific_force(&e, &x, v);
+            let measured = m.scheduled(&FlightCondition {
+                specific_force_m_s2: Some(f),
+                ..at(v, 1.1)
+            });
+            let (a, b) = (steady.rhs(&x, &u), measured.rhs(&x, &u));
+            assert!((a - b).norm() < 1e-12, "x {x}: {a} vs {b}");
+        }
+        // The rate part is in A: K's yaw row on a_y (0.05) times V on r.
+        let plain = m.scheduled(&at(v, 1.1));
+        let da = steady.a(&Vec3::zeros()) - plain.a(&Vec3::zeros());
+        assert!((da[(2, 2)] - 0.05 * v).abs() < 1e-12, "{da}");
+        // A measured force wins over the attitude.
+        let both = m.scheduled(&FlightCondition {
+            specific_force_m_s2: Some(LEVEL_FLIGHT_SPECIFIC_FORCE_M_S2),
+            steady_attitude_rad: Some(e),
+            ..at(v, 1.1)
+        });
+        assert_eq!(both, plain);
     }
 }

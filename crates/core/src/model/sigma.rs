@@ -150,6 +150,7 @@ mod tests {
             airspeed_m_s: v,
             density_kg_m3: 1.225,
             specific_force_m_s2: Some(Vec3::new(0.0, 0.0, -9.80665)),
+            steady_attitude_rad: None,
         };
         let at_ref = m.scheduled(&c(25.0)).uncertainty_band(&y, &u);
         assert!((at_ref - m.uncertainty_band(&y, &u)).norm() < 1e-12);

@@ -42,7 +42,9 @@ pub struct Counters {
     /// STATUSTEXTs held back as repeats (counted, summarised once per window).
     pub statustext_suppressed: u64,
     /// Samples judged with a scheduled model whose airframe has specific-force gains but
-    /// without an accelerometer reading beside the gyro (the model then assumes level flight:
-    /// a_y = 0, a_z = −g; said once on STATUSTEXT).
+    /// without the source they were identified on: no accelerometer reading beside the gyro
+    /// (the model then gets the steady-flight estimate of the ATTITUDE, or level flight), or,
+    /// for a `steady_flight` airframe, no ATTITUDE (level flight: a_y = 0, a_z = −g). Said on
+    /// STATUSTEXT when it begins and when its kind changes.
     pub no_specific_force: u64,
 }

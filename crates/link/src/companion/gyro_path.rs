@@ -17,11 +17,10 @@ use super::phase::{Change, Closed, PhaseIn, PhaseOut};
 use super::reference::{ReferenceIn, REFERENCE_MAX_AGE_S};
 use super::reports::{self, ReportIn};
 use super::supervisor::SupervisorIn;
-use super::{Companion, Stage, Time};
+use super::{Companion, Fallback, Stage, Time};
 use crate::dialect::MavMessage;
 use crate::mapping::AutopilotKind;
 use mavftc_core::diagnose::supervisor::SupervisorState;
-use mavftc_core::kinematics::steady_flight_specific_force;
 use mavftc_core::model::FlightCondition;
 use mavftc_sitl::Vec3;
 
@@ -104,11 +103,13 @@ impl Companion {
     }
 
     /// The flight condition to schedule the model at: the autopilot's airspeed (VFR_HUD),
-    /// density (SCALED_PRESSURE, else the airframe's reference) and the sample's specific
-    /// force, when `companion.airspeed_scheduling` is on and an airspeed has been received;
-    /// else None (the model stays at its reference). Staleness is the phase gate's concern:
-    /// while the airspeed is stale the gate is closed and nothing is judged.
-    fn air_condition(&self, y: &Vec3, attitude: Option<Vec3>) -> Option<FlightCondition> {
+    /// density (SCALED_PRESSURE, else the airframe's reference) and what the model's
+    /// specific-force term is fed, when `companion.airspeed_scheduling` is on and an airspeed
+    /// has been received; else None (the model stays at its reference, level flight).
+    /// Staleness is the phase gate's concern: while the airspeed is stale the gate is closed
+    /// and nothing is judged. With the condition, the fallback in force, if the model is not
+    /// fed the source its airframe was identified on (module doc of [`Fallback`]).
+    fn air_condition(&self, attitude: Option<Vec3>) -> Option<(FlightCondition, Option<Fallback>)> {
         if !self.airspeed_scheduling {
             return None;
         }
@@ -120,25 +121,28 @@ impl Companion {
             DensitySource::IsaSeaLevel => f64::NAN,
         };
         let airspeed_m_s = air.airspeed_m_s?;
-        // No accelerometer: the steady-flight specific force from the attitude, the gyro and
-        // the airspeed where asked (`companion.steady_specific_force`), else none (the model's
-        // level flight).
-        // An airframe identified on that estimate is always fed it (else none: level flight).
-        let steady = || {
-            let e = attitude.filter(|_| self.uses_specific_force)?;
-            Some(steady_flight_specific_force(&e, y, airspeed_m_s))
-        };
-        let specific_force_m_s2 = if self.steady_source {
-            steady()
+        let accel = air.specific_force_m_s2;
+        let (specific_force_m_s2, steady_attitude_rad, fallback) = if !self.uses_specific_force {
+            (accel, None, None)
+        } else if self.steady_source {
+            // Identified on the steady-flight estimate: always fed it (the accelerometer is
+            // not what K was fitted on).
+            let fb = attitude.is_none().then_some(Fallback::NoAttitudeLevel);
+            (None, attitude, fb)
+        } else if accel.is_some() {
+            (accel, None, None)
+        } else if let Some(e) = attitude.filter(|_| self.steady_specific_force) {
+            (None, Some(e), Some(Fallback::NoAccelSteady))
         } else {
-            air.specific_force_m_s2
-                .or_else(|| steady().filter(|_| self.steady_specific_force))
+            (None, None, Some(Fallback::NoAccelLevel))
         };
-        Some(FlightCondition {
+        let c = FlightCondition {
             airspeed_m_s,
             density_kg_m3,
             specific_force_m_s2,
-        })
+            steady_attitude_rad,
+        };
+        Some((c, fallback))
     }
 
     /// The flight-phase gate's restart and change (see the module doc).
@@ -194,18 +198,15 @@ impl Companion {
         t: Time,
         out: &mut Vec<MavMessage>,
     ) {
-        if let Some(c) = self.air_condition(&y, aligned.attitude) {
+        if let Some((c, fallback)) = self.air_condition(aligned.attitude) {
             self.estimator.set_condition(&c);
             self.diagnoser.set_condition(&c);
-            let no_accel = self.ingest.air_data().specific_force_m_s2.is_none();
-            if self.uses_specific_force && no_accel && !self.steady_source {
-                if self.no_specific_force == 0 {
-                    let text = if c.specific_force_m_s2.is_some() {
-                        "FTC no accelerometer with the gyro: model at steady-flight specific force"
-                    } else {
-                        "FTC no accelerometer with the gyro: model assumes level flight"
-                    };
-                    self.say(t.now_s, 4, text.into(), out);
+            if let Some(fb) = fallback {
+                // Said when it begins and whenever it changes kind (the reports hold back
+                // repeats).
+                if self.fallback_said != Some(fb) {
+                    self.fallback_said = Some(fb);
+                    self.say(t.now_s, 4, fb.text().into(), out);
                 }
                 self.no_specific_force += 1;
             }

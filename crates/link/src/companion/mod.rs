@@ -192,8 +192,33 @@ pub struct Companion {
     steady_source: bool,
     /// Samples judged without it (see [`Counters::no_specific_force`]).
     no_specific_force: u64,
+    /// The last fallback said (STATUSTEXT once per change of kind).
+    fallback_said: Option<Fallback>,
     /// The latest results of the stages, for the periodic reports.
     latest: Snapshot,
+}
+
+/// What the model's specific-force term is fed when it cannot be fed the source its airframe
+/// was identified on (`specific_force_source`): an accelerometer airframe on a link without
+/// HIGHRES_IMU / SCALED_IMU gets the steady-flight estimate of the ATTITUDE
+/// (`companion.steady_specific_force`) or, without one, level flight; a steady-flight airframe
+/// without an ATTITUDE gets level flight. Each is counted (`no_specific_force`) and said.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Fallback {
+    NoAccelSteady,
+    NoAccelLevel,
+    NoAttitudeLevel,
+}
+
+impl Fallback {
+    /// The STATUSTEXT (≤ 50 bytes: the wire's length).
+    pub(crate) fn text(self) -> &'static str {
+        match self {
+            Fallback::NoAccelSteady => "FTC no accel: model at steady-flight force",
+            Fallback::NoAccelLevel => "FTC no accel: model assumes level flight",
+            Fallback::NoAttitudeLevel => "FTC no attitude: model assumes level flight",
+        }
+    }
 }
 
 impl Companion {
@@ -230,6 +255,7 @@ impl Companion {
             steady_specific_force: cfg.companion.steady_specific_force,
             steady_source,
             no_specific_force: 0,
+            fallback_said: None,
             latest: Snapshot::default(),
         })
     }
