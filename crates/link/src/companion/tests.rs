@@ -120,3 +120,83 @@ fn monitor_never_commands_and_rates_stops_on_stale_data() {
     gyro(&mut r, 0.6, 1000 + 50 * 4000 + 500_000, &mut out);
     assert!(r.sending());
 }
+
+/// The gyro at `t_us` without an accelerometer, with the servo and airspeed beside it, and the
+/// attitude when `with_attitude`.
+fn flying_sample(c: &mut Companion, t_us: u64, with_attitude: bool, out: &mut Vec<MavMessage>) {
+    let now = t_us as f64 * 1e-6;
+    let servo = Inbound::Servo {
+        time_us: t_us,
+        pwm_us: [1500; 16],
+    };
+    let air = Inbound::VfrHud {
+        airspeed_m_s: 22.0,
+        groundspeed_m_s: 22.0,
+        climb_m_s: 0.0,
+        throttle_frac: 0.5,
+    };
+    c.on_message(now, 1, 1, &servo, out);
+    c.on_message(now, 1, 1, &air, out);
+    if with_attitude {
+        let att = Inbound::Attitude {
+            time_us: t_us,
+            euler_rad: Vec3::new(0.3, 0.05, 0.0),
+        };
+        c.on_message(now, 1, 1, &att, out);
+    }
+    gyro(c, now, t_us, out);
+}
+
+/// Defaults, with the airframe's channel map (no parameter download to wait for).
+fn airframe_map() -> Config {
+    let mut cfg = Config::default();
+    cfg.companion.channel_map = params::ChannelMapSource::Airframe;
+    cfg
+}
+
+fn said(out: &[MavMessage], prefix: &str) -> usize {
+    out.iter()
+        .filter(|m| match m {
+            MavMessage::STATUSTEXT(s) => s.text.to_str().is_ok_and(|t| t.starts_with(prefix)),
+            _ => false,
+        })
+        .count()
+}
+
+#[test]
+fn the_specific_force_fallbacks_are_counted_and_said_when_they_change() {
+    // An accelerometer airframe on a link without one: the steady-flight estimate while an
+    // ATTITUDE comes, level flight when it stops; each said once as it begins. A
+    // steady-flight airframe with an ATTITUDE needs nothing; without one it is level flight.
+    let text = include_str!("../../../../airframes/arduplane-plane.identified.toml");
+    let af = Airframe::from_toml_str(text, std::path::Path::new("identified.toml")).unwrap();
+    let mut c = Companion::new(af, &airframe_map(), OutputMode::Monitor).unwrap();
+    let mut out = Vec::new();
+    hb(&mut c, &mut out);
+    for k in 0..10 {
+        flying_sample(&mut c, 1_000_000 + k * 20_000, true, &mut out);
+    }
+    assert_eq!(c.counters().no_specific_force, 10);
+    assert_eq!(said(&out, "FTC no accel: model at steady-flight force"), 1);
+    for k in 10..20 {
+        flying_sample(&mut c, 1_000_000 + k * 20_000 + 1_000_000, false, &mut out);
+    }
+    assert_eq!(c.counters().no_specific_force, 20);
+    assert_eq!(said(&out, "FTC no accel: model assumes level flight"), 1);
+
+    let text = include_str!("../../../../airframes/arduplane-plane.steady.toml");
+    let af = Airframe::from_toml_str(text, std::path::Path::new("steady.toml")).unwrap();
+    let mut c = Companion::new(af, &airframe_map(), OutputMode::Monitor).unwrap();
+    let mut out = Vec::new();
+    hb(&mut c, &mut out);
+    for k in 0..10 {
+        flying_sample(&mut c, 1_000_000 + k * 20_000, true, &mut out);
+    }
+    assert_eq!(c.counters().no_specific_force, 0);
+    assert_eq!(said(&out, "FTC no a"), 0);
+    for k in 10..20 {
+        flying_sample(&mut c, 1_000_000 + k * 20_000 + 1_000_000, false, &mut out);
+    }
+    assert_eq!(c.counters().no_specific_force, 10);
+    assert_eq!(said(&out, "FTC no attitude: model assumes level flight"), 1);
+}
