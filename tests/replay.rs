@@ -315,15 +315,7 @@ fn e_a_log_without_accelerometer_is_said_once_and_counted() {
     // HIGHRES_IMU): the identified airframe's specific-force gains then see the steady-flight
     // estimate (`companion.steady_specific_force`), which the companion says once and counts; a
     // log with HIGHRES_IMU counts none.
-    let repo = env!("CARGO_MANIFEST_DIR");
-    let af = format!("{repo}/airframes/arduplane-plane.identified.toml");
-    let log = format!("{repo}/tests/arduplane/recorded/nominal_breeze_seed41.tlog");
-    let o = mavftc()
-        .args(["replay", &log, "--airframe", &af, "--json"])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let rep = json(&o.stdout);
+    let (af, rep) = replay_recorded("arduplane-plane.identified.toml");
     let n = rep["counters"]["no_specific_force"].as_u64().unwrap();
     let samples = rep["counters"]["gyro_samples"].as_u64().unwrap();
     assert!(n > samples / 2, "{n} of {samples}");
@@ -337,6 +329,20 @@ fn e_a_log_without_accelerometer_is_said_once_and_counted() {
         .unwrap();
     assert!(o.status.success());
     assert_eq!(json(&o.stdout)["counters"]["no_specific_force"], 0);
+}
+
+/// The replay report of the recorded, accelerometer-free flight with `airframes/<airframe>`,
+/// and that airframe's path.
+fn replay_recorded(airframe: &str) -> (String, serde_json::Value) {
+    let repo = env!("CARGO_MANIFEST_DIR");
+    let af = format!("{repo}/airframes/{airframe}");
+    let log = format!("{repo}/tests/arduplane/recorded/nominal_breeze_seed41.tlog");
+    let o = mavftc()
+        .args(["replay", &log, "--airframe", &af, "--json"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    (af, json(&o.stdout))
 }
 
 /// How many times the replay said "FTC no accel…" (the fallback of the specific force).
@@ -354,17 +360,9 @@ fn f_an_airframe_identified_on_the_steady_flight_specific_force_needs_no_acceler
     // `airframes/arduplane-plane.steady.toml` (`identify.steady_specific_force = true`) says
     // `specific_force_source = "steady_flight"`: it is fed the estimate it was identified on,
     // so the accelerometer-free log is not judged "without" anything, and nothing is said.
-    let repo = env!("CARGO_MANIFEST_DIR");
-    let af = format!("{repo}/airframes/arduplane-plane.steady.toml");
+    let (af, rep) = replay_recorded("arduplane-plane.steady.toml");
     let text = std::fs::read_to_string(&af).unwrap();
     assert!(text.contains("specific_force_source = \"steady_flight\""));
-    let log = format!("{repo}/tests/arduplane/recorded/nominal_breeze_seed41.tlog");
-    let o = mavftc()
-        .args(["replay", &log, "--airframe", &af, "--json"])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let rep = json(&o.stdout);
     assert_eq!(rep["counters"]["no_specific_force"], 0);
     assert_eq!(no_accelerometer_said(&rep), 0, "{}", rep["events"]);
 }

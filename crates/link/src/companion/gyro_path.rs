@@ -127,14 +127,14 @@ impl Companion {
         } else if self.steady_source {
             // Identified on the steady-flight estimate: always fed it (the accelerometer is
             // not what K was fitted on).
-            let fb = attitude.is_none().then_some(Fallback::NoAttitudeLevel);
+            let fb = attitude.is_none().then_some(Fallback::AttitudeLevel);
             (None, attitude, fb)
         } else if accel.is_some() {
             (accel, None, None)
         } else if let Some(e) = attitude.filter(|_| self.steady_specific_force) {
-            (None, Some(e), Some(Fallback::NoAccelSteady))
+            (None, Some(e), Some(Fallback::AccelSteady))
         } else {
-            (None, None, Some(Fallback::NoAccelLevel))
+            (None, None, Some(Fallback::AccelLevel))
         };
         let c = FlightCondition {
             airspeed_m_s,

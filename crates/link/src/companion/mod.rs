@@ -198,25 +198,29 @@ pub struct Companion {
     latest: Snapshot,
 }
 
-/// What the model's specific-force term is fed when it cannot be fed the source its airframe
+/// What the model's specific-force term is fed, for want of what (the variants name the missing
+/// input and the fallback), when it cannot be fed the source its airframe
 /// was identified on (`specific_force_source`): an accelerometer airframe on a link without
 /// HIGHRES_IMU / SCALED_IMU gets the steady-flight estimate of the ATTITUDE
 /// (`companion.steady_specific_force`) or, without one, level flight; a steady-flight airframe
 /// without an ATTITUDE gets level flight. Each is counted (`no_specific_force`) and said.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Fallback {
-    NoAccelSteady,
-    NoAccelLevel,
-    NoAttitudeLevel,
+    /// No accelerometer: the steady-flight estimate of the ATTITUDE.
+    AccelSteady,
+    /// No accelerometer and no ATTITUDE (or the estimate off): level flight.
+    AccelLevel,
+    /// A steady-flight airframe without an ATTITUDE: level flight.
+    AttitudeLevel,
 }
 
 impl Fallback {
     /// The STATUSTEXT (≤ 50 bytes: the wire's length).
     pub(crate) fn text(self) -> &'static str {
         match self {
-            Fallback::NoAccelSteady => "FTC no accel: model at steady-flight force",
-            Fallback::NoAccelLevel => "FTC no accel: model assumes level flight",
-            Fallback::NoAttitudeLevel => "FTC no attitude: model assumes level flight",
+            Fallback::AccelSteady => "FTC no accel: model at steady-flight force",
+            Fallback::AccelLevel => "FTC no accel: model assumes level flight",
+            Fallback::AttitudeLevel => "FTC no attitude: model assumes level flight",
         }
     }
 }

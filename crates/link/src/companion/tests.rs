@@ -163,40 +163,38 @@ fn said(out: &[MavMessage], prefix: &str) -> usize {
         .count()
 }
 
+/// A companion beside the built-in SITL with `airframe` (TOML text), the airframe's channel
+/// map, that has flown 10 samples with an ATTITUDE and then 10 without one (a 1 s gap between).
+fn flown(airframe: &str) -> [(Counters, Vec<MavMessage>); 2] {
+    let af = Airframe::from_toml_str(airframe, std::path::Path::new("airframe.toml")).unwrap();
+    let mut c = Companion::new(af, &airframe_map(), OutputMode::Monitor).unwrap();
+    let mut out = Vec::new();
+    hb(&mut c, &mut out);
+    for k in 0..10 {
+        flying_sample(&mut c, 1_000_000 + k * 20_000, true, &mut out);
+    }
+    let first = (c.counters(), out.clone());
+    for k in 10..20 {
+        flying_sample(&mut c, 2_000_000 + k * 20_000, false, &mut out);
+    }
+    [first, (c.counters(), out)]
+}
+
 #[test]
 fn the_specific_force_fallbacks_are_counted_and_said_when_they_change() {
     // An accelerometer airframe on a link without one: the steady-flight estimate while an
     // ATTITUDE comes, level flight when it stops; each said once as it begins. A
     // steady-flight airframe with an ATTITUDE needs nothing; without one it is level flight.
-    let text = include_str!("../../../../airframes/arduplane-plane.identified.toml");
-    let af = Airframe::from_toml_str(text, std::path::Path::new("identified.toml")).unwrap();
-    let mut c = Companion::new(af, &airframe_map(), OutputMode::Monitor).unwrap();
-    let mut out = Vec::new();
-    hb(&mut c, &mut out);
-    for k in 0..10 {
-        flying_sample(&mut c, 1_000_000 + k * 20_000, true, &mut out);
-    }
-    assert_eq!(c.counters().no_specific_force, 10);
-    assert_eq!(said(&out, "FTC no accel: model at steady-flight force"), 1);
-    for k in 10..20 {
-        flying_sample(&mut c, 1_000_000 + k * 20_000 + 1_000_000, false, &mut out);
-    }
-    assert_eq!(c.counters().no_specific_force, 20);
-    assert_eq!(said(&out, "FTC no accel: model assumes level flight"), 1);
-
-    let text = include_str!("../../../../airframes/arduplane-plane.steady.toml");
-    let af = Airframe::from_toml_str(text, std::path::Path::new("steady.toml")).unwrap();
-    let mut c = Companion::new(af, &airframe_map(), OutputMode::Monitor).unwrap();
-    let mut out = Vec::new();
-    hb(&mut c, &mut out);
-    for k in 0..10 {
-        flying_sample(&mut c, 1_000_000 + k * 20_000, true, &mut out);
-    }
-    assert_eq!(c.counters().no_specific_force, 0);
-    assert_eq!(said(&out, "FTC no a"), 0);
-    for k in 10..20 {
-        flying_sample(&mut c, 1_000_000 + k * 20_000 + 1_000_000, false, &mut out);
-    }
-    assert_eq!(c.counters().no_specific_force, 10);
-    assert_eq!(said(&out, "FTC no attitude: model assumes level flight"), 1);
+    let [(c1, o1), (c2, o2)] = flown(include_str!(
+        "../../../../airframes/arduplane-plane.identified.toml"
+    ));
+    assert_eq!((c1.no_specific_force, c2.no_specific_force), (10, 20));
+    assert_eq!(said(&o1, "FTC no accel: model at steady-flight force"), 1);
+    assert_eq!(said(&o2, "FTC no accel: model assumes level flight"), 1);
+    let [(c1, o1), (c2, o2)] = flown(include_str!(
+        "../../../../airframes/arduplane-plane.steady.toml"
+    ));
+    assert_eq!((c1.no_specific_force, c2.no_specific_force), (0, 10));
+    assert_eq!(said(&o1, "FTC no a"), 0);
+    assert_eq!(said(&o2, "FTC no attitude: model assumes level flight"), 1);
 }
