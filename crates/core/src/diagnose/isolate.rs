@@ -37,7 +37,9 @@
 //!
 //! Classification from the reconstructed position δ̂_j = δ_cmd,j + Δ̂_j: LOE is chosen when its
 //! residual is below `loe_ratio` × the stuck fit's (a near-constant command fits both; stuck is
-//! preferred); a stuck angle within `float_tol_rad` of 0, or η ≈ 0, is float; beyond
+//! preferred) and its η̂ is not below −[`LOE_ETA_TOL`] (a surface moving against its command is
+//! no loss of effectiveness: a command ramping beside a stuck surface, fitted through the
+//! origin, gives η̂ ≪ 0); a stuck angle within `float_tol_rad` of 0, or η ≈ 0, is float; beyond
 //! `hardover_frac` × limit it is hard-over.
 //!
 //! Gyro-bias hypotheses (one per gyro axis, [`gyro_bias`]): when the diagnoser passes the
@@ -68,6 +70,10 @@ pub const RANK1_MIN: f64 = 0.9;
 /// fixed-direction fit below 0.8 means cos² < 0.8, i.e. an angle above 26°, so this bar is
 /// what admits the tilted signatures at all.
 pub const DIRECTION_COS_MIN: f64 = 0.7;
+
+/// How far below 0 a fitted LOE gain may lie (model error) and still be an LOE; below it the
+/// stuck hypothesis classifies (a ramping command fitted through the origin, not a loss).
+pub const LOE_ETA_TOL: f64 = 0.2;
 
 /// An isolation result.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -221,7 +227,9 @@ impl Isolator {
                 continue;
             }
             let ((rs, c), (rl, eta)) = self.fits(j);
-            let (res, class, mag) = if rl < self.loe_ratio * rs {
+            // A loss of effectiveness has 0 ≤ η ≤ 1 (up to the model's error): a fit with the
+            // surface moving against its command (η̂ < 0) is no loss, whatever it explains.
+            let (res, class, mag) = if rl < self.loe_ratio * rs && eta >= -LOE_ETA_TOL {
                 if eta.abs() < self.float_tol_rad.max(0.1) {
                     (rl, FaultClass::Float, 0.0)
                 } else {
@@ -443,6 +451,17 @@ mod tests {
             );
             assert!((v.magnitude - 0.5).abs() < 1e-6);
         }
+    }
+
+    #[test]
+    fn a_surface_moving_against_its_command_is_no_loss_of_effectiveness() {
+        // δ_actual = −δ_cmd fits "LOE" exactly with η = −1; the stuck hypothesis classifies.
+        let v = run(2, |_, d| -d).expect("isolated");
+        assert_eq!(v.surface, 2, "{v:?}");
+        assert_ne!(v.class, FaultClass::LossOfEffectiveness, "{v:?}");
+        // Within the tolerance it is still an LOE (η̂ slightly below 0 is model error).
+        let v = run(2, |_, d| -0.05 * d).expect("isolated");
+        assert_eq!(v.class, FaultClass::Float, "η ≈ 0: {v:?}");
     }
 
     #[test]
