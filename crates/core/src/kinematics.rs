@@ -89,7 +89,8 @@ pub const STANDARD_GRAVITY_M_S2: f64 = 9.80665;
 ///
 /// It assumes α = β = 0 and a steady velocity (no u̇, v̇, ẇ), so it holds the load factor of a
 /// turn or a pull-up (a level turn at bank φ: f = (0, 0, −g / cos φ)) but not the side force
-/// of a sideslip or a gust's vertical acceleration. The x component neglects thrust and drag.
+/// of a sideslip or a gust's vertical acceleration. The x component is what a steady speed
+/// implies (thrust less drag balancing gravity's share along x).
 #[inline]
 pub fn steady_flight_specific_force(
     euler_rad: &Vec3,

@@ -53,8 +53,8 @@ struct Collected {
     scaled_imu: Vec<(u64, Vec3, Vec3)>,
     servo: Vec<(u64, [u16; 16])>,
     airspeed: Vec<(u64, f64)>,
-    /// (vehicle µs, (its own µs, Euler ZYX rad)): the time twice, so that its age is known.
-    attitude: Vec<(u64, (u64, Vec3))>,
+    /// (vehicle µs, Euler ZYX rad).
+    attitude: Vec<(u64, Vec3)>,
     density: Vec<(u64, f64)>,
     armed: Vec<(u64, bool)>,
 }
@@ -80,13 +80,10 @@ fn collect<I: IntoIterator<Item = (u64, MavHeader, MavMessage)>>(msgs: I) -> Col
             MavMessage::SERVO_OUTPUT_RAW(m) if m.port == 0 => c
                 .servo
                 .push((m.time_usec as u64, crate::mapping::servo_channels(&m))),
-            MavMessage::ATTITUDE(m) => {
-                let t = m.time_boot_ms as u64 * 1000;
-                c.attitude.push((
-                    t,
-                    (t, Vec3::new(m.roll as f64, m.pitch as f64, m.yaw as f64)),
-                ));
-            }
+            MavMessage::ATTITUDE(m) => c.attitude.push((
+                m.time_boot_ms as u64 * 1000,
+                Vec3::new(m.roll as f64, m.pitch as f64, m.yaw as f64),
+            )),
             MavMessage::VFR_HUD(m) => {
                 if let Some(t) = vt(log_us, offset) {
                     c.airspeed.push((t, m.airspeed as f64));
@@ -115,12 +112,17 @@ fn collect<I: IntoIterator<Item = (u64, MavHeader, MavMessage)>>(msgs: I) -> Col
     c
 }
 
-/// The last value at or before `t` in a time-sorted list, advancing `i`.
-fn last_at<T: Copy>(v: &[(u64, T)], i: &mut usize, t: u64) -> Option<T> {
+/// The last entry (time, value) at or before `t` in a time-sorted list, advancing `i`.
+fn last_entry_at<T: Copy>(v: &[(u64, T)], i: &mut usize, t: u64) -> Option<(u64, T)> {
     while *i + 1 < v.len() && v[*i + 1].0 <= t {
         *i += 1;
     }
-    v.get(*i).filter(|e| e.0 <= t).map(|e| e.1)
+    v.get(*i).filter(|e| e.0 <= t).copied()
+}
+
+/// The last value at or before `t` in a time-sorted list, advancing `i`.
+fn last_at<T: Copy>(v: &[(u64, T)], i: &mut usize, t: u64) -> Option<T> {
+    last_entry_at(v, i, t).map(|e| e.1)
 }
 
 /// Build the identification series of a log; see the module documentation.
@@ -158,7 +160,7 @@ where
     let (mut is, mut ia, mut id, mut iarm, mut iatt) = (0, 0, 0, 0, 0);
     for (t, g, a) in imu {
         // The attitude the sample is paired with: the last, if at most ATTITUDE_MAX_AGE_US old.
-        let att = last_at(&c.attitude, &mut iatt, t)
+        let att = last_entry_at(&c.attitude, &mut iatt, t)
             .filter(|(ta, _)| t.saturating_sub(*ta) <= ATTITUDE_MAX_AGE_US)
             .map(|(_, e)| e);
         let pwm = last_at(&c.servo, &mut is, t);

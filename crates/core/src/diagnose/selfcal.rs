@@ -244,21 +244,15 @@ impl SelfCal {
                 // Forget (divide by λ) only while every variance is below its prior, and by no
                 // more than brings the closest one to it: an unexcited direction grows back to
                 // the prior and no further (no wind-up).
+                // A variance at or above its prior gives a ratio ≤ 1, so no forgetting at all.
                 let prior = &self.prior[i];
-                let mut scale = inv_lambda;
-                for k in (0..N_REGRESSORS).filter(|&k| prior[k] > 0.0) {
-                    let v = cov[(k, k)];
-                    scale = if v < prior[k] {
-                        scale.min(prior[k] / v.max(f64::MIN_POSITIVE))
-                    } else {
-                        1.0
-                    };
-                    if scale <= 1.0 {
-                        break;
-                    }
-                }
+                let scale = (0..N_REGRESSORS)
+                    .filter(|&k| prior[k] > 0.0)
+                    .map(|k| prior[k] / cov[(k, k)].max(f64::MIN_POSITIVE))
+                    .fold(inv_lambda, f64::min)
+                    .max(1.0);
                 // Symmetric against rounding.
-                let sym = (*cov + cov.transpose()) * (0.5 * scale.max(1.0));
+                let sym = (*cov + cov.transpose()) * (0.5 * scale);
                 *cov = sym;
             }
             self.innov_ms[i] += (innov * innov - self.innov_ms[i]) * a_noise;

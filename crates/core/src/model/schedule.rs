@@ -130,7 +130,8 @@ impl ControlModel {
             .filter(|a| a.iter().all(|x| x.is_finite()));
         let steady = c
             .steady_attitude_rad
-            .filter(|e| measured.is_none() && e.iter().all(|x| x.is_finite()));
+            .filter(|e| e.iter().all(|x| x.is_finite()));
+        // A measured force wins over the attitude.
         let (a, rate_part) = match (measured, steady) {
             (Some(a), _) => (a, Mat3::zeros()),
             (None, Some(e)) => {

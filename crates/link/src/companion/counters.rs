@@ -45,6 +45,6 @@ pub struct Counters {
     /// without the source they were identified on: no accelerometer reading beside the gyro
     /// (the model then gets the steady-flight estimate of the ATTITUDE, or level flight), or,
     /// for a `steady_flight` airframe, no ATTITUDE (level flight: a_y = 0, a_z = −g). Said on
-    /// STATUSTEXT when it begins and when its kind changes.
+    /// STATUSTEXT the first time and whenever the fallback differs from the one last said.
     pub no_specific_force: u64,
 }

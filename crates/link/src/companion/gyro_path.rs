@@ -202,7 +202,7 @@ impl Companion {
             self.estimator.set_condition(&c);
             self.diagnoser.set_condition(&c);
             if let Some(fb) = fallback {
-                // Said when it begins and whenever it changes kind (the reports hold back
+                // Said the first time and whenever it differs from the one last said (the reports hold back
                 // repeats).
                 if self.fallback_said != Some(fb) {
                     self.fallback_said = Some(fb);
