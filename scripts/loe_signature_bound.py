@@ -15,7 +15,9 @@ per category: how many runs have max‖s‖ over [onset, onset + window] above t
 upper bound on what a detector judging ‖f̂‖ pointwise against that floor can see, whatever its
 delay, as long as the headroom after the onset is like the one before —, how many were
 detected, and the medians of the peak signature, the headroom and the floor (the mean
-threshold over the same 2 s).
+threshold over the same 2 s). Every run's figures (also the signature's RMS, the surface's RMS
+deflection after the onset, ‖f̂‖ before it and the run's turbulence) go to
+OUT/signature_bound.csv.
 Deterministic (the suite's seeds). Needs numpy (the project's .venv has it).
 """
 import argparse
@@ -57,7 +59,7 @@ def main() -> int:
     subprocess.run(base, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     B = b_matrix()
     rows = [r for r in csv.DictReader(open(Path(a.out) / "runs.csv")) if r["kind"] in ("loe", "float")]
-    stats = {}
+    stats, per_run = {}, []
     for r in rows:
         run, j, on = r["run"], int(r["element"]), float(r["onset_s"])
         eta = 1.0 - float(r["magnitude"]) if r["kind"] == "loe" else 0.0
@@ -74,6 +76,19 @@ def main() -> int:
         head = float(np.percentile((thr - fn)[ok], 5)) if ok.any() else float("inf")
         cat = r["kind"] if r["kind"] == "float" else ("loe50" if float(r["magnitude"]) >= 0.5 else "loe20")
         stats.setdefault(cat, []).append((peak, floor, r["detected"] == "1", head))
+        per_run.append({
+            "run": run, "category": cat, "element": j, "turbulence_w20_m_s": r["turbulence_w20_m_s"],
+            "peak_signature_rad_s2": f"{peak:.4f}",
+            "rms_signature_rad_s2": f"{float(np.sqrt(np.mean(sig ** 2))) if sig.size else 0.0:.4f}",
+            "rms_deflection_rad": f"{float(np.sqrt(np.mean(d[f'u{j}_rad'][after] ** 2))):.4f}",
+            "f_norm_before_rad_s2": f"{float(np.mean(fn[ok])) if ok.any() else float('nan'):.4f}",
+            "floor_rad_s2": f"{floor:.4f}", "headroom_rad_s2": f"{head:.4f}",
+            "detected": r["detected"],
+        })
+    with open(Path(a.out) / "signature_bound.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(per_run[0]) if per_run else ["run"])
+        w.writeheader()
+        w.writerows(per_run)
     print(f"suite {a.suite}, window {a.window} s after onset; |B_j| from sitl/airframes/cao2019.toml")
     print("category  runs  signature>headroom  detected  median: peak signature  headroom  floor (rad/s^2)")
     for cat, v in sorted(stats.items()):
@@ -82,6 +97,7 @@ def main() -> int:
         head = np.array([x[3] for x in v])
         print(f"{cat:8s}  {len(v):4d}  {int((peak > head).sum()):18d}  {sum(x[2] for x in v):8d}"
               f"  {np.median(peak):22.3f}  {np.median(head):8.3f}  {np.median(floor):5.3f}")
+    print(f"per run: {Path(a.out) / 'signature_bound.csv'}")
     return 0
 
 
